@@ -1,0 +1,98 @@
+//! Smoothing kernels for SPH in D = 1, 2, 3 dimensions.
+//!
+//! # Conventions
+//! A kernel is W(r, h) = sigma_D / h^D f(q) with q = r / h, compact support q < [`Kernel::SUPPORT`]
+//! and normalisation sigma_D chosen so that the integral of W over D-dimensional space is 1.
+//! One call returns W, dW/dr and dW/dh together ([`KernelEval`]):
+//!   dW/dr = sigma_D / h^(D+1) f'(q),
+//!   dW/dh = -sigma_D / h^(D+1) (D f(q) + q f'(q)),
+//! the latter enters the grad-h factor Omega of Rosswog (2010), eq. (18).
+//!
+//! | kernel | support (units of h) | shape f(q) | reference |
+//! |---|---|---|---|
+//! | [`CubicSpline`] (M4) | 2 | (2-q)^3/4 - (1-q)^3 | Monaghan & Lattanzio (1985) |
+//! | [`QuarticSpline`] (M5) | 2.5 | (5/2-q)^4 - 5 (3/2-q)^4 + 10 (1/2-q)^4 | Morris (1996); Price (2012) |
+//! | [`QuinticSpline`] (M6) | 3 | (3-q)^5 - 6 (2-q)^5 + 15 (1-q)^5 | Morris (1996); Price (2012) |
+//! | [`WendlandC2`] | 2 | see type | Wendland (1995); Dehnen & Aly (2012), table 1 |
+//! | [`WendlandC4`] | 2 | see type | Wendland (1995); Dehnen & Aly (2012), table 1 |
+//! | [`WendlandC6`] | 2 | see type | Wendland (1995); Dehnen & Aly (2012), table 1 |
+//!
+//! Each term (k - q)^p of a B-spline stands for the truncated power max(k - q, 0)^p, which makes
+//! every kernel branch-free. The Wendland functions depend on the dimension: D = 1 uses
+//! psi_{2,k}, D = 2 and 3 use psi_{3,k} (Dehnen & Aly 2012), with s = q / 2.
+//!
+//! The dimension is a const generic `D`; any D outside 1..=3 is a compile-time error.
+
+mod bspline;
+mod wendland;
+
+pub use bspline::{CubicSpline, QuarticSpline, QuinticSpline};
+pub use wendland::{WendlandC2, WendlandC4, WendlandC6};
+
+/// W, dW/dr and dW/dh of one kernel evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct KernelEval {
+    /// W(r, h).
+    pub w: f64,
+    /// dW/dr at fixed h (<= 0).
+    pub dw_dr: f64,
+    /// dW/dh at fixed r.
+    pub dw_dh: f64,
+}
+
+/// A radial smoothing kernel with compact support.
+pub trait Kernel: Copy + Send + Sync + core::fmt::Debug + Default {
+    /// Short name, e.g. for snapshots and logs.
+    const NAME: &'static str;
+    /// Support radius in units of h: W = 0 for r >= SUPPORT h.
+    const SUPPORT: f64;
+
+    /// The unnormalised shape f(q) and its derivative f'(q) in dimension `D`; both are zero for
+    /// q >= SUPPORT.
+    fn shape<const D: usize>(&self, q: f64) -> (f64, f64);
+
+    /// The normalisation sigma_D, so that the integral of sigma_D / h^D f(r / h) is 1.
+    fn sigma<const D: usize>(&self) -> f64;
+
+    /// W, dW/dr and dW/dh at separation `r` >= 0 and smoothing length `h` > 0.
+    #[inline]
+    fn eval<const D: usize>(&self, r: f64, h: f64) -> KernelEval {
+        let inv_h = 1.0 / h;
+        let q = r * inv_h;
+        let (f, df) = self.shape::<D>(q);
+        let norm = self.sigma::<D>() * inv_h.powi(D as i32);
+        let norm1 = norm * inv_h;
+        KernelEval {
+            w: norm * f,
+            dw_dr: norm1 * df,
+            dw_dh: -norm1 * (D as f64 * f + q * df),
+        }
+    }
+
+    /// W(r, h) alone.
+    #[inline]
+    fn w<const D: usize>(&self, r: f64, h: f64) -> f64 {
+        let inv_h = 1.0 / h;
+        self.sigma::<D>() * inv_h.powi(D as i32) * self.shape::<D>(r * inv_h).0
+    }
+
+    /// The support radius SUPPORT * h.
+    #[inline]
+    fn support_radius(&self, h: f64) -> f64 {
+        Self::SUPPORT * h
+    }
+}
+
+/// Picks the normalisation for dimension `D` from a table `[sigma_1, sigma_2, sigma_3]`,
+/// rejecting any other `D` at compile time.
+#[inline(always)]
+pub(crate) const fn by_dim<const D: usize>(table: [f64; 3]) -> f64 {
+    const { assert!(D >= 1 && D <= 3, "SPH kernels are defined for D = 1, 2, 3") };
+    table[D - 1]
+}
+
+/// max(x, 0).
+#[inline(always)]
+pub(crate) fn pos(x: f64) -> f64 {
+    x.max(0.0)
+}
