@@ -1,7 +1,7 @@
 //! Project automation, run as `cargo xtask <command>` (alias in `.cargo/config.toml`).
 //!
 //! - `ci`: what CI runs: `cargo fmt --check`, `cargo clippy --workspace --all-targets -D warnings`,
-//!   then `test`.
+//!   `deny`, then `test`.
 //! - `test`: the whole test suite: unit, integration and property tests of every crate, benches
 //!   compiled and run once in test mode, and doc tests.
 //! - `deny`: `cargo deny check bans licenses sources` (the checks that work offline), installing
@@ -17,7 +17,11 @@ const USAGE: &str = "usage: cargo xtask <ci | test | deny>";
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let steps: Vec<Step> = match args.first().map(String::as_str) {
-        Some("ci") => [fmt_check(), clippy()].into_iter().chain(tests()).collect(),
+        Some("ci") => [fmt_check(), clippy()]
+            .into_iter()
+            .chain(deny())
+            .chain(tests())
+            .collect(),
         Some("test") => tests(),
         Some("deny") => deny(),
         _ => {
@@ -89,7 +93,10 @@ fn run_all(steps: &[Step]) -> ExitCode {
         let status = Command::new(&step.program).args(&step.args).status();
         match status {
             Ok(s) if s.success() => {
-                eprintln!("xtask: `{shown}` passed in {:.1} s", start.elapsed().as_secs_f64());
+                eprintln!(
+                    "xtask: `{shown}` passed in {:.1} s",
+                    start.elapsed().as_secs_f64()
+                );
             }
             Ok(s) => {
                 eprintln!("xtask: `{shown}` failed ({s})");

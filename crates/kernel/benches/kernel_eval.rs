@@ -8,7 +8,9 @@ use grsph_kernel::{
 use std::hint::black_box;
 
 fn bench_one<K: Kernel>(c: &mut Criterion, kernel: K) {
-    let rs: Vec<f64> = (0..256).map(|i| f64::from(i) / 256.0 * K::SUPPORT).collect();
+    let rs: Vec<f64> = (0..256)
+        .map(|i| f64::from(i) / 256.0 * K::SUPPORT)
+        .collect();
     c.bench_function(&format!("kernel_eval_3d/{}", K::NAME), |b| {
         b.iter(|| {
             let mut acc = 0.0;

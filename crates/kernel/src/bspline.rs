@@ -63,11 +63,7 @@ impl Kernel for QuinticSpline {
     #[inline]
     fn shape<const D: usize>(&self, q: f64) -> (f64, f64) {
         let (t3, t2, t1) = (pos(3.0 - q), pos(2.0 - q), pos(1.0 - q));
-        let (q3, q2, q1) = (
-            t3 * t3 * t3 * t3,
-            t2 * t2 * t2 * t2,
-            t1 * t1 * t1 * t1,
-        );
+        let (q3, q2, q1) = (t3 * t3 * t3 * t3, t2 * t2 * t2 * t2, t1 * t1 * t1 * t1);
         (
             q3 * t3 - 6.0 * q2 * t2 + 15.0 * q1 * t1,
             -5.0 * q3 + 30.0 * q2 - 75.0 * q1,

@@ -15,7 +15,12 @@ fn events() -> Vec<Event> {
             let r = 3.0 + 17.0 * (k / 64.0);
             let th = 0.3 + 2.5 * ((k * 0.618_034) % 1.0);
             let ph = 6.2 * ((k * 0.414_214) % 1.0);
-            [1.0 + k * 0.01, r * th.sin() * ph.cos(), r * th.sin() * ph.sin(), r * th.cos()]
+            [
+                1.0 + k * 0.01,
+                r * th.sin() * ph.cos(),
+                r * th.sin() * ph.sin(),
+                r * th.cos(),
+            ]
         })
         .collect()
 }

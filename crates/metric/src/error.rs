@@ -54,10 +54,16 @@ impl fmt::Display for DomainError {
                  where these coordinates are singular"
             ),
             DomainError::Singular { metric, radius } => {
-                write!(f, "{metric}: radius r = {radius} is at the curvature singularity")
+                write!(
+                    f,
+                    "{metric}: radius r = {radius} is at the curvature singularity"
+                )
             }
             DomainError::TimeOutOfRange { metric, t } => {
-                write!(f, "{metric}: time t = {t} is outside the spacetime (need t > 0)")
+                write!(
+                    f,
+                    "{metric}: time t = {t} is outside the spacetime (need t > 0)"
+                )
             }
         }
     }

@@ -18,8 +18,8 @@ use crate::error::positive;
 use crate::kerr_schild::check_spin;
 use crate::spheroidal::Spheroidal;
 use crate::{
-    DomainError, ETA, Event, Horizon, Mat4, Metric, MetricDerivs, MetricEval, ParamError,
-    Split3p1, check_finite, kerr_outer_horizon,
+    DomainError, ETA, Event, Horizon, Mat4, Metric, MetricDerivs, MetricEval, ParamError, Split3p1,
+    check_finite, kerr_outer_horizon,
 };
 
 /// Kerr black hole of mass `m` and spin `a` (|a| < m) in Cartesian Boyer-Lindquist coordinates.
@@ -27,6 +27,9 @@ use crate::{
 pub struct KerrBoyerLindquist {
     m: f64,
     a: f64,
+    /// Outer and inner horizon radii r_+- = M +- sqrt(M^2 - a^2); Delta = (r - r_+)(r - r_-).
+    r_plus: f64,
+    r_minus: f64,
 }
 
 /// The scalars and covectors every output is built from.
@@ -48,7 +51,14 @@ impl KerrBoyerLindquist {
     pub fn new(m: f64, a: f64) -> Result<Self, ParamError> {
         let m = positive("kerr_boyer_lindquist", "mass", m)?;
         check_spin("kerr_boyer_lindquist", m, a)?;
-        Ok(Self { m, a })
+        let r_plus = kerr_outer_horizon(m, a);
+        // r_- = a^2 / r_+ avoids the cancellation of M - sqrt(M^2 - a^2) at small spin.
+        Ok(Self {
+            m,
+            a,
+            r_plus,
+            r_minus: a * a / r_plus,
+        })
     }
 
     /// The mass M.
@@ -68,7 +78,8 @@ impl KerrBoyerLindquist {
         let r2 = r * r;
         let q = r2 + a * a;
         let sigma = r2 + a * a * x[3] * x[3] / r2;
-        let delta = r2 - 2.0 * m * r + a * a;
+        // Factored form: near the horizon Delta is small and r^2 - 2 M r + a^2 would cancel.
+        let delta = (r - self.r_plus) * (r - self.r_minus);
         Geometry {
             sigma,
             delta,
@@ -84,8 +95,10 @@ impl KerrBoyerLindquist {
     fn g_dn_of(geo: &Geometry) -> Mat4 {
         let mut g = ETA;
         for mu in 0..4 {
-            for nu in 0..4 {
-                g[mu][nu] += geo.a_coef * geo.n[mu] * geo.n[nu] + geo.b_coef * geo.k[mu] * geo.k[nu];
+            for nu in mu..4 {
+                g[mu][nu] +=
+                    geo.a_coef * geo.n[mu] * geo.n[nu] + geo.b_coef * geo.k[mu] * geo.k[nu];
+                g[nu][mu] = g[mu][nu];
             }
         }
         g
@@ -105,8 +118,9 @@ impl KerrBoyerLindquist {
         let k_up = [-1.0, geo.k[1], geo.k[2], 0.0];
         let mut g = ETA;
         for mu in 0..4 {
-            for nu in 0..4 {
+            for nu in mu..4 {
                 g[mu][nu] -= ca * geo.n[mu] * geo.n[nu] + cb * k_up[mu] * k_up[nu];
+                g[nu][mu] = g[mu][nu];
             }
         }
         g
@@ -164,8 +178,7 @@ impl KerrBoyerLindquist {
                 2.0 * r * dr[k] + 2.0 * a * a * pz * dz / r2 - 2.0 * a * a * pz * pz * dr[k] / r3;
             let ddelta = 2.0 * (r - m) * dr[k];
             let dq = 2.0 * r * dr[k];
-            let da = geo.a_coef
-                * (dr[k] / r + dsigma / geo.sigma - ddelta / geo.delta - dq / q);
+            let da = geo.a_coef * (dr[k] / r + dsigma / geo.sigma - ddelta / geo.delta - dq / q);
             let db = geo.b_coef * (dr[k] / r - dsigma / geo.sigma);
             let dn = [0.0, hess[k][0], hess[k][1], hess[k][2]];
             let dkv = [

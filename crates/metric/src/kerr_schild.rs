@@ -13,8 +13,8 @@
 use crate::error::positive;
 use crate::spheroidal::Spheroidal;
 use crate::{
-    DomainError, ETA, Event, Horizon, Mat4, Metric, MetricDerivs, MetricEval, ParamError,
-    Split3p1, check_finite, kerr_outer_horizon,
+    DomainError, ETA, Event, Horizon, Mat4, Metric, MetricDerivs, MetricEval, ParamError, Split3p1,
+    check_finite, kerr_outer_horizon,
 };
 
 /// Kerr black hole of mass `m` and spin `a` (|a| < m) in Cartesian Kerr-Schild coordinates.
@@ -63,8 +63,9 @@ impl KerrSchild {
     fn g_dn_of(geo: &Geometry) -> Mat4 {
         let mut g = ETA;
         for mu in 0..4 {
-            for nu in 0..4 {
+            for nu in mu..4 {
                 g[mu][nu] += geo.f * geo.l[mu] * geo.l[nu];
+                g[nu][mu] = g[mu][nu];
             }
         }
         g
@@ -74,8 +75,9 @@ impl KerrSchild {
         let l_up = [-1.0, geo.l[1], geo.l[2], geo.l[3]];
         let mut g = ETA;
         for mu in 0..4 {
-            for nu in 0..4 {
+            for nu in mu..4 {
                 g[mu][nu] -= geo.f * l_up[mu] * l_up[nu];
+                g[nu][mu] = g[mu][nu];
             }
         }
         g
@@ -124,8 +126,10 @@ impl KerrSchild {
                 f64::from(u8::from(k == 1)),
                 f64::from(u8::from(k == 2)),
             );
-            let df = 2.0 * self.m * r2 * ((3.0 * a * a * pz * pz - r2 * r2) * dr[k]
-                - 2.0 * a * a * r * pz * dz)
+            let df = 2.0
+                * self.m
+                * r2
+                * ((3.0 * a * a * pz * pz - r2 * r2) * dr[k] - 2.0 * a * a * r * pz * dz)
                 / (den * den);
             let dl = [
                 0.0,
