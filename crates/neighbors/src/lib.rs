@@ -1,0 +1,365 @@
+//! Neighbour search for SPH with variable smoothing lengths, on top of kiddo's k-d trees.
+//!
+//! # Conventions
+//! - Points are `[f64; D]` in the coordinates the SPH code uses (Cartesian-type, no metric: the
+//!   SPH kernels are flat-space kernels, Rosswog 2010 after eq. 14).
+//! - A [`BoxDomain`] is open or periodic per axis. Periodic axes use the minimum-image
+//!   convention, which requires every search radius to be below half the box length (checked).
+//! - [`NeighborList`] is compressed sparse row (CSR): for particle a, `neighbors(a)` is the
+//!   sorted list of all b != a with |r_ab| < max(R h_a, R h_b), so both the h_a and the h_b terms
+//!   of Rosswog (2010) eqs. (30) and (39) are complete.
+//! - Results do not depend on the number of threads: every list is sorted by index, and the
+//!   order of work never reaches the output.
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+
+mod domain;
+pub use domain::BoxDomain;
+
+/// Errors of the neighbour search; each names the particle, axis and value at fault.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NeighborError {
+    /// A coordinate is NaN or infinite.
+    NotFinite {
+        /// Particle index.
+        particle: usize,
+        /// Axis (0 = x).
+        axis: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A point lies outside the box along a periodic axis (wrap positions first).
+    OutsidePeriodicBox {
+        /// Particle index.
+        particle: usize,
+        /// Axis (0 = x).
+        axis: usize,
+        /// The coordinate.
+        value: f64,
+        /// The box's lower edge.
+        lo: f64,
+        /// The box's upper edge.
+        hi: f64,
+    },
+    /// A search radius is not below half of a periodic box length (minimum image breaks).
+    RadiusTooLarge {
+        /// Axis (0 = x).
+        axis: usize,
+        /// The radius.
+        radius: f64,
+        /// The box length along that axis.
+        length: f64,
+    },
+    /// A smoothing length is not finite and positive.
+    BadSmoothingLength {
+        /// Particle index.
+        particle: usize,
+        /// The value.
+        h: f64,
+    },
+    /// More particles (with periodic images) than the tree's u32 items can index.
+    TooManyPoints(usize),
+    /// The k-d tree could not be built.
+    Tree(String),
+}
+
+impl core::fmt::Display for NeighborError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            NeighborError::NotFinite {
+                particle,
+                axis,
+                value,
+            } => write!(
+                f,
+                "particle {particle}: coordinate {axis} = {value} is not finite"
+            ),
+            NeighborError::OutsidePeriodicBox {
+                particle,
+                axis,
+                value,
+                lo,
+                hi,
+            } => write!(
+                f,
+                "particle {particle}: coordinate {axis} = {value} is outside the periodic box [{lo}, {hi})"
+            ),
+            NeighborError::RadiusTooLarge {
+                axis,
+                radius,
+                length,
+            } => write!(
+                f,
+                "search radius {radius} is not below half the periodic box length {length} along axis {axis}"
+            ),
+            NeighborError::BadSmoothingLength { particle, h } => {
+                write!(
+                    f,
+                    "particle {particle}: smoothing length h = {h} must be finite and > 0"
+                )
+            }
+            NeighborError::TooManyPoints(n) => write!(f, "{n} points exceed the u32 index range"),
+            NeighborError::Tree(e) => write!(f, "k-d tree construction failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for NeighborError {}
+
+/// Neighbour lists in compressed sparse row form.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct NeighborList {
+    /// `offsets[a]..offsets[a + 1]` indexes particle a's neighbours in `indices`.
+    pub offsets: Vec<usize>,
+    /// Neighbour indices, sorted ascending within each particle's range.
+    pub indices: Vec<u32>,
+}
+
+impl NeighborList {
+    /// The neighbours of particle `a` (excluding a itself), sorted.
+    #[inline]
+    pub fn neighbors(&self, a: usize) -> &[u32] {
+        &self.indices[self.offsets[a]..self.offsets[a + 1]]
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// True if there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Total number of (directed) neighbour entries.
+    pub fn total(&self) -> usize {
+        self.indices.len()
+    }
+}
+
+/// A k-d tree over points in a [`BoxDomain`], with periodic images of the points near periodic
+/// faces so that a plain radius query finds minimum-image neighbours.
+pub struct Search<const D: usize> {
+    tree: ImmutableKdTree<f64, D>,
+    /// Tree item -> original particle index.
+    origin: Vec<u32>,
+    domain: BoxDomain<D>,
+    max_radius: f64,
+}
+
+/// Reusable scratch space for queries (avoids allocation per query).
+#[derive(Default)]
+pub struct Scratch {
+    hits: Vec<u32>,
+}
+
+impl<const D: usize> Search<D> {
+    /// Builds the tree. Queries may use radii up to `max_radius`; along periodic axes it must be
+    /// below half the box length, and points must lie in [lo, hi).
+    pub fn new(
+        points: &[[f64; D]],
+        domain: BoxDomain<D>,
+        max_radius: f64,
+    ) -> Result<Self, NeighborError> {
+        for (p, x) in points.iter().enumerate() {
+            for axis in 0..D {
+                if !x[axis].is_finite() {
+                    return Err(NeighborError::NotFinite {
+                        particle: p,
+                        axis,
+                        value: x[axis],
+                    });
+                }
+                if domain.periodic[axis]
+                    && !(x[axis] >= domain.lo[axis] && x[axis] < domain.hi[axis])
+                {
+                    return Err(NeighborError::OutsidePeriodicBox {
+                        particle: p,
+                        axis,
+                        value: x[axis],
+                        lo: domain.lo[axis],
+                        hi: domain.hi[axis],
+                    });
+                }
+            }
+        }
+        domain.check_radius(max_radius)?;
+        let mut pts: Vec<[f64; D]> = points.to_vec();
+        let mut origin: Vec<u32> = (0..points.len())
+            .map(|i| u32::try_from(i).map_err(|_| NeighborError::TooManyPoints(points.len())))
+            .collect::<Result<_, _>>()?;
+        // Images: for each periodic axis in turn, copy every point (including images made for
+        // earlier axes, which covers edges and corners) that lies within max_radius of a face.
+        for axis in 0..D {
+            if !domain.periodic[axis] {
+                continue;
+            }
+            let len = domain.hi[axis] - domain.lo[axis];
+            let n = pts.len();
+            for k in 0..n {
+                let x = pts[k];
+                if x[axis] - domain.lo[axis] < max_radius {
+                    let mut y = x;
+                    y[axis] += len;
+                    pts.push(y);
+                    origin.push(origin[k]);
+                }
+                if domain.hi[axis] - x[axis] <= max_radius {
+                    let mut y = x;
+                    y[axis] -= len;
+                    pts.push(y);
+                    origin.push(origin[k]);
+                }
+            }
+        }
+        if u32::try_from(pts.len()).is_err() {
+            return Err(NeighborError::TooManyPoints(pts.len()));
+        }
+        let tree = ImmutableKdTree::new_from_slice(&pts)
+            .map_err(|e| NeighborError::Tree(format!("{e:?}")))?;
+        Ok(Self {
+            tree,
+            origin,
+            domain,
+            max_radius,
+        })
+    }
+
+    /// The domain the tree was built for.
+    pub fn domain(&self) -> &BoxDomain<D> {
+        &self.domain
+    }
+
+    /// The largest radius this tree answers correctly.
+    pub fn max_radius(&self) -> f64 {
+        self.max_radius
+    }
+
+    /// Appends to `out` the original indices of all points with minimum-image distance from `q`
+    /// strictly below `radius` (which must not exceed `max_radius`), unsorted.
+    pub fn within(
+        &self,
+        points: &[[f64; D]],
+        q: &[f64; D],
+        radius: f64,
+        scratch: &mut Scratch,
+        out: &mut Vec<u32>,
+    ) {
+        debug_assert!(radius <= self.max_radius * (1.0 + 1e-12));
+        scratch.hits.clear();
+        // Query slightly wider and decide membership with our own min-image distance, so that the
+        // strict inequality is applied consistently in one place.
+        let r2 = (radius * (1.0 + 1e-9)).powi(2);
+        let hits = &mut scratch.hits;
+        self.tree
+            .query(q)
+            .within::<SquaredEuclidean<f64>>(r2)
+            .unsorted()
+            .visit(|r| hits.push(r.item));
+        let rr = radius * radius;
+        for &item in hits.iter() {
+            let b = self.origin[item as usize];
+            let d = self.domain.separation(q, &points[b as usize]);
+            let d2: f64 = d.iter().map(|c| c * c).sum();
+            if d2 < rr {
+                out.push(b);
+            }
+        }
+    }
+}
+
+/// Builds, for every particle a, the sorted list of b != a with |r_ab| < max(R h_a, R h_b),
+/// where `support` is R (the kernel's support in units of h). Parallel over particles; the
+/// result is identical for any number of threads.
+pub fn build_neighbor_list<const D: usize>(
+    points: &[[f64; D]],
+    h: &[f64],
+    support: f64,
+    domain: BoxDomain<D>,
+) -> Result<NeighborList, NeighborError> {
+    assert_eq!(points.len(), h.len(), "one smoothing length per point");
+    let mut h_max = 0.0f64;
+    for (p, &hp) in h.iter().enumerate() {
+        if !(hp.is_finite() && hp > 0.0) {
+            return Err(NeighborError::BadSmoothingLength { particle: p, h: hp });
+        }
+        h_max = h_max.max(hp);
+    }
+    let search = Search::new(points, domain, support * h_max)?;
+    // Gather: b within R h_a of a.
+    let gather: Vec<Vec<u32>> = (0..points.len())
+        .into_par_iter()
+        .map_init(Scratch::default, |scratch, a| {
+            let mut out = Vec::new();
+            search.within(points, &points[a], support * h[a], scratch, &mut out);
+            out.retain(|&b| b as usize != a);
+            out.sort_unstable();
+            out
+        })
+        .collect();
+    Ok(symmetrise(&gather))
+}
+
+/// The union of each gather list with its transpose, as CSR with sorted rows.
+fn symmetrise(gather: &[Vec<u32>]) -> NeighborList {
+    let n = gather.len();
+    // Transpose by counting sort: deterministic, independent of threads.
+    let mut counts = vec![0usize; n + 1];
+    for row in gather {
+        for &b in row {
+            counts[b as usize + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        counts[i + 1] += counts[i];
+    }
+    let mut fill = counts.clone();
+    let mut transposed = vec![0u32; counts[n]];
+    for (a, row) in gather.iter().enumerate() {
+        for &b in row {
+            transposed[fill[b as usize]] = a as u32;
+            fill[b as usize] += 1;
+        }
+    }
+    // Rows of the transpose are sorted because a increases monotonically above.
+    let rows: Vec<Vec<u32>> = (0..n)
+        .into_par_iter()
+        .map(|a| merge_sorted(&gather[a], &transposed[counts[a]..counts[a + 1]]))
+        .collect();
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0);
+    let mut indices = Vec::with_capacity(rows.iter().map(Vec::len).sum());
+    for row in rows {
+        indices.extend_from_slice(&row);
+        offsets.push(indices.len());
+    }
+    NeighborList { offsets, indices }
+}
+
+/// Sorted union without duplicates of two sorted slices.
+fn merge_sorted(x: &[u32], y: &[u32]) -> Vec<u32> {
+    let mut out = Vec::with_capacity(x.len() + y.len());
+    let (mut i, mut j) = (0, 0);
+    while i < x.len() && j < y.len() {
+        match x[i].cmp(&y[j]) {
+            core::cmp::Ordering::Less => {
+                out.push(x[i]);
+                i += 1;
+            }
+            core::cmp::Ordering::Greater => {
+                out.push(y[j]);
+                j += 1;
+            }
+            core::cmp::Ordering::Equal => {
+                out.push(x[i]);
+                i += 1;
+                j += 1;
+            }
+        }
+    }
+    out.extend_from_slice(&x[i..]);
+    out.extend_from_slice(&y[j..]);
+    out
+}
