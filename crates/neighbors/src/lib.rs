@@ -58,6 +58,15 @@ pub enum NeighborError {
         /// The value.
         h: f64,
     },
+    /// A search radius exceeds the radius the tree was built for.
+    TreeRadiusExceeded {
+        /// Particle index.
+        particle: usize,
+        /// The radius asked for.
+        radius: f64,
+        /// The tree's largest radius.
+        max_radius: f64,
+    },
     /// More particles (with periodic images) than the tree's u32 items can index.
     TooManyPoints(usize),
     /// The k-d tree could not be built.
@@ -99,6 +108,14 @@ impl core::fmt::Display for NeighborError {
                     "particle {particle}: smoothing length h = {h} must be finite and > 0"
                 )
             }
+            NeighborError::TreeRadiusExceeded {
+                particle,
+                radius,
+                max_radius,
+            } => write!(
+                f,
+                "particle {particle}: search radius {radius} exceeds the tree's radius {max_radius}"
+            ),
             NeighborError::TooManyPoints(n) => write!(f, "{n} points exceed the u32 index range"),
             NeighborError::Tree(e) => write!(f, "k-d tree construction failed: {e}"),
         }
@@ -288,6 +305,30 @@ pub fn build_neighbor_list<const D: usize>(
         h_max = h_max.max(hp);
     }
     let search = Search::new(points, domain, support * h_max)?;
+    build_neighbor_list_with(&search, points, h, support)
+}
+
+/// As [`build_neighbor_list`], reusing a tree built over the same `points` whose
+/// `max_radius` is at least `support * max(h)`.
+pub fn build_neighbor_list_with<const D: usize>(
+    search: &Search<D>,
+    points: &[[f64; D]],
+    h: &[f64],
+    support: f64,
+) -> Result<NeighborList, NeighborError> {
+    assert_eq!(points.len(), h.len(), "one smoothing length per point");
+    for (p, &hp) in h.iter().enumerate() {
+        if !(hp.is_finite() && hp > 0.0) {
+            return Err(NeighborError::BadSmoothingLength { particle: p, h: hp });
+        }
+        if support * hp > search.max_radius() * (1.0 + 1e-12) {
+            return Err(NeighborError::TreeRadiusExceeded {
+                particle: p,
+                radius: support * hp,
+                max_radius: search.max_radius(),
+            });
+        }
+    }
     // Gather: b within R h_a of a.
     let gather: Vec<Vec<u32>> = (0..points.len())
         .into_par_iter()

@@ -1,0 +1,266 @@
+//! Time integrators, generic over a state vector and a right-hand side: this crate knows no
+//! physics.
+//!
+//! - [`ssp_rk2`]: the two-stage strong-stability-preserving Runge-Kutta method (Heun), order 2.
+//! - [`ssp_rk3`]: the three-stage SSP Runge-Kutta method of Shu & Osher (1988), order 3.
+//! - [`leapfrog`]: the generalised Stoermer-Verlet (kick-drift-kick) method for a state split
+//!   into positions q and momenta p with q' = v(q, p), p' = F(q, p), order 2, symmetric;
+//!   its implicit stages are solved by fixed-point iteration (Hairer, Lubich & Wanner 2006,
+//!   Geometric Numerical Integration, eq. II.2.6 family).
+//! - [`TimestepControl`]: dt from a Courant condition, an acceleration criterion, or fixed.
+
+/// A state vector: what the integrators need to form linear combinations.
+pub trait OdeState: Clone {
+    /// self += a * x.
+    fn axpy(&mut self, a: f64, x: &Self);
+    /// self = a * self + b * x.
+    fn lincomb(&mut self, a: f64, b: f64, x: &Self);
+}
+
+/// A right-hand side y' = f(t, y).
+pub trait Rhs<S: OdeState> {
+    /// The error type of an evaluation.
+    type Error;
+    /// Writes f(t, y) into `dydt`.
+    fn eval(&mut self, t: f64, y: &S, dydt: &mut S) -> Result<(), Self::Error>;
+}
+
+/// A state split into positions and momenta for the leapfrog: the rate of the positions is the
+/// "drift" part of `Rhs::eval`, the rate of the momenta the "kick" part.
+pub trait SplitState: OdeState {
+    /// self.positions += a * rate.positions (momenta unchanged).
+    fn drift(&mut self, a: f64, rate: &Self);
+    /// self.momenta += a * rate.momenta (positions unchanged).
+    fn kick(&mut self, a: f64, rate: &Self);
+    /// Largest absolute difference of the positions.
+    fn position_diff(&self, other: &Self) -> f64;
+    /// Largest absolute difference of the momenta.
+    fn momentum_diff(&self, other: &Self) -> f64;
+}
+
+/// Errors of an integration step.
+#[derive(Debug)]
+pub enum StepError<E> {
+    /// The right-hand side failed.
+    Rhs(E),
+    /// A fixed-point iteration of an implicit stage did not converge.
+    NotConverged {
+        /// Which stage.
+        stage: &'static str,
+        /// Iterations tried.
+        iterations: u32,
+        /// Last change.
+        change: f64,
+    },
+}
+
+impl<E: core::fmt::Display> core::fmt::Display for StepError<E> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            StepError::Rhs(e) => write!(f, "{e}"),
+            StepError::NotConverged {
+                stage,
+                iterations,
+                change,
+            } => write!(
+                f,
+                "leapfrog {stage} did not converge in {iterations} iterations (last change {change:e})"
+            ),
+        }
+    }
+}
+
+impl<E: core::fmt::Debug + core::fmt::Display> std::error::Error for StepError<E> {}
+
+/// Scratch vectors for the integrators, reused across steps (no allocation per step).
+pub struct Workspace<S> {
+    k: S,
+    y1: S,
+    y2: S,
+}
+
+impl<S: OdeState> Workspace<S> {
+    /// Scratch shaped like `y`.
+    pub fn new(y: &S) -> Self {
+        Self {
+            k: y.clone(),
+            y1: y.clone(),
+            y2: y.clone(),
+        }
+    }
+}
+
+/// SSP-RK2: y1 = y + dt f(y); y <- (y + y1 + dt f(y1)) / 2.
+pub fn ssp_rk2<S: OdeState, F: Rhs<S>>(
+    f: &mut F,
+    t: f64,
+    dt: f64,
+    y: &mut S,
+    ws: &mut Workspace<S>,
+) -> Result<(), StepError<F::Error>> {
+    f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
+    ws.y1.clone_from(y);
+    ws.y1.axpy(dt, &ws.k);
+    f.eval(t + dt, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
+    ws.y1.axpy(dt, &ws.k);
+    y.lincomb(0.5, 0.5, &ws.y1);
+    Ok(())
+}
+
+/// SSP-RK3 (Shu & Osher 1988): y1 = y + dt f(y); y2 = 3/4 y + 1/4 (y1 + dt f(y1));
+/// y <- 1/3 y + 2/3 (y2 + dt f(y2)).
+pub fn ssp_rk3<S: OdeState, F: Rhs<S>>(
+    f: &mut F,
+    t: f64,
+    dt: f64,
+    y: &mut S,
+    ws: &mut Workspace<S>,
+) -> Result<(), StepError<F::Error>> {
+    f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
+    ws.y1.clone_from(y);
+    ws.y1.axpy(dt, &ws.k);
+    f.eval(t + dt, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
+    ws.y1.axpy(dt, &ws.k);
+    ws.y2.clone_from(y);
+    ws.y2.lincomb(0.75, 0.25, &ws.y1);
+    f.eval(t + 0.5 * dt, &ws.y2, &mut ws.k)
+        .map_err(StepError::Rhs)?;
+    ws.y2.axpy(dt, &ws.k);
+    y.lincomb(1.0 / 3.0, 2.0 / 3.0, &ws.y2);
+    Ok(())
+}
+
+/// Settings of the leapfrog's fixed-point iterations.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeapfrogParams {
+    /// Stop when the largest change of an iterate is below `tol` (absolute, in the state's
+    /// units).
+    pub tol: f64,
+    /// Maximum iterations per implicit stage.
+    pub max_iter: u32,
+}
+
+impl Default for LeapfrogParams {
+    fn default() -> Self {
+        Self {
+            tol: 1e-12,
+            max_iter: 50,
+        }
+    }
+}
+
+/// Generalised Stoermer-Verlet for q' = v(q, p), p' = F(q, p):
+///   p_{1/2}  = p_n + dt/2 F(q_n, p_{1/2})                        (implicit kick)
+///   q_{n+1}  = q_n + dt/2 [v(q_n, p_{1/2}) + v(q_{n+1}, p_{1/2})]  (implicit drift)
+///   p_{n+1}  = p_{1/2} + dt/2 F(q_{n+1}, p_{1/2})                (explicit kick)
+/// Second order and time-symmetric also when F depends on p and v on q (as in relativity,
+/// where the velocity follows from the momentum through the metric). When F does not depend on
+/// p and v not on q, the implicit stages converge in one iteration and this is the ordinary
+/// kick-drift-kick leapfrog.
+pub fn leapfrog<S: SplitState, F: Rhs<S>>(
+    f: &mut F,
+    t: f64,
+    dt: f64,
+    y: &mut S,
+    ws: &mut Workspace<S>,
+    params: &LeapfrogParams,
+) -> Result<(), StepError<F::Error>> {
+    let h = 0.5 * dt;
+    // Implicit kick: iterate p_half = p_n + h F(q_n, p_half).
+    ws.y1.clone_from(y);
+    let mut converged = false;
+    let mut change = f64::INFINITY;
+    for _ in 0..params.max_iter {
+        f.eval(t, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
+        ws.y2.clone_from(y);
+        ws.y2.kick(h, &ws.k);
+        change = ws.y2.momentum_diff(&ws.y1);
+        core::mem::swap(&mut ws.y1, &mut ws.y2);
+        if change <= params.tol {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(StepError::NotConverged {
+            stage: "first kick",
+            iterations: params.max_iter,
+            change,
+        });
+    }
+    // ws.y1 = (q_n, p_half); ws.k holds the rate at (q_n, p_half) up to the last iteration's
+    // change, so evaluate once more for the drift's first term.
+    f.eval(t, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
+    let v_start = ws.k.clone();
+    // Implicit drift: q_{n+1} = q_n + h [v(q_n, p_half) + v(q_{n+1}, p_half)].
+    let mut q_next = ws.y1.clone();
+    q_next.drift(dt, &v_start);
+    converged = false;
+    for _ in 0..params.max_iter {
+        f.eval(t + dt, &q_next, &mut ws.k).map_err(StepError::Rhs)?;
+        ws.y2.clone_from(&ws.y1);
+        ws.y2.drift(h, &v_start);
+        ws.y2.drift(h, &ws.k);
+        change = ws.y2.position_diff(&q_next);
+        core::mem::swap(&mut q_next, &mut ws.y2);
+        if change <= params.tol {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(StepError::NotConverged {
+            stage: "drift",
+            iterations: params.max_iter,
+            change,
+        });
+    }
+    // Explicit kick at (q_{n+1}, p_half).
+    f.eval(t + dt, &q_next, &mut ws.k).map_err(StepError::Rhs)?;
+    q_next.kick(h, &ws.k);
+    *y = q_next;
+    Ok(())
+}
+
+/// How the step size is chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TimestepControl {
+    /// A fixed dt (for convergence studies).
+    Fixed(f64),
+    /// dt = min(courant * min_a h_a / v_sig_a, accel * min_a sqrt(h_a / |a_a|)), capped at
+    /// `max`.
+    Adaptive {
+        /// Courant number (e.g. 0.3).
+        courant: f64,
+        /// Coefficient of the acceleration criterion (e.g. 0.3); 0 disables it.
+        accel: f64,
+        /// Largest allowed dt.
+        max: f64,
+    },
+}
+
+impl TimestepControl {
+    /// The step for per-particle length scales `h`, signal speeds `v_sig` and accelerations
+    /// `acc` (magnitudes). Returns `max` (or the fixed dt) when no particle constrains it.
+    pub fn dt(&self, h: &[f64], v_sig: &[f64], acc: &[f64]) -> f64 {
+        match *self {
+            TimestepControl::Fixed(dt) => dt,
+            TimestepControl::Adaptive {
+                courant,
+                accel,
+                max,
+            } => {
+                let mut dt = max;
+                for a in 0..h.len() {
+                    if v_sig[a] > 0.0 {
+                        dt = dt.min(courant * h[a] / v_sig[a]);
+                    }
+                    if accel > 0.0 && acc[a] > 0.0 {
+                        dt = dt.min(accel * (h[a] / acc[a]).sqrt());
+                    }
+                }
+                dt
+            }
+        }
+    }
+}

@@ -1,0 +1,223 @@
+//! Measured convergence orders on ODEs with exact solutions: the test fits the order from four
+//! step sizes and asserts it, not just closeness.
+
+use grsph_integrate::{
+    LeapfrogParams, OdeState, Rhs, SplitState, TimestepControl, Workspace, leapfrog, ssp_rk2,
+    ssp_rk3,
+};
+
+/// (q, p) pairs.
+#[derive(Clone, Debug, PartialEq)]
+struct Qp(f64, f64);
+
+impl OdeState for Qp {
+    fn axpy(&mut self, a: f64, x: &Self) {
+        self.0 += a * x.0;
+        self.1 += a * x.1;
+    }
+    fn lincomb(&mut self, a: f64, b: f64, x: &Self) {
+        self.0 = a * self.0 + b * x.0;
+        self.1 = a * self.1 + b * x.1;
+    }
+}
+
+impl SplitState for Qp {
+    fn drift(&mut self, a: f64, r: &Self) {
+        self.0 += a * r.0;
+    }
+    fn kick(&mut self, a: f64, r: &Self) {
+        self.1 += a * r.1;
+    }
+    fn position_diff(&self, o: &Self) -> f64 {
+        (self.0 - o.0).abs()
+    }
+    fn momentum_diff(&self, o: &Self) -> f64 {
+        (self.1 - o.1).abs()
+    }
+}
+
+/// Non-separable linear Hamiltonian flow H = b p^2 / 2 + a q p - c q^2 / 2:
+/// q' = a q + b p, p' = c q - a p, i.e. y' = M y with M^2 = -omega^2 I,
+/// so y(t) = [cos(omega t) I + sin(omega t) / omega M] y(0).
+struct Linear {
+    a: f64,
+    b: f64,
+    c: f64,
+}
+
+impl Rhs<Qp> for Linear {
+    type Error = ();
+    fn eval(&mut self, _t: f64, y: &Qp, d: &mut Qp) -> Result<(), ()> {
+        d.0 = self.a * y.0 + self.b * y.1;
+        d.1 = self.c * y.0 - self.a * y.1;
+        Ok(())
+    }
+}
+
+impl Linear {
+    fn exact(&self, t: f64, y0: &Qp) -> Qp {
+        let w = (-(self.a * self.a + self.b * self.c)).sqrt();
+        let (c, s) = ((w * t).cos(), (w * t).sin() / w);
+        Qp(
+            c * y0.0 + s * (self.a * y0.0 + self.b * y0.1),
+            c * y0.1 + s * (self.c * y0.0 - self.a * y0.1),
+        )
+    }
+}
+
+/// Logistic-type nonlinear ODE y' = -y^2 in both components: y(t) = y0 / (1 + y0 t).
+struct Riccati;
+
+impl Rhs<Qp> for Riccati {
+    type Error = ();
+    fn eval(&mut self, _t: f64, y: &Qp, d: &mut Qp) -> Result<(), ()> {
+        d.0 = -y.0 * y.0;
+        d.1 = -y.1 * y.1;
+        Ok(())
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Method {
+    Rk2,
+    Rk3,
+    Leapfrog,
+}
+
+fn integrate<F: Rhs<Qp, Error = ()>>(
+    f: &mut F,
+    m: Method,
+    y0: &Qp,
+    t_end: f64,
+    steps: usize,
+) -> Qp {
+    let dt = t_end / steps as f64;
+    let mut y = y0.clone();
+    let mut ws = Workspace::new(&y);
+    let lp = LeapfrogParams {
+        tol: 1e-15,
+        max_iter: 100,
+    };
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        match m {
+            Method::Rk2 => ssp_rk2(f, t, dt, &mut y, &mut ws).unwrap(),
+            Method::Rk3 => ssp_rk3(f, t, dt, &mut y, &mut ws).unwrap(),
+            Method::Leapfrog => leapfrog(f, t, dt, &mut y, &mut ws, &lp).unwrap(),
+        }
+    }
+    y
+}
+
+/// Least-squares slope of log(error) against log(dt) over step counts 20, 40, 80, 160.
+fn measured_order(errors: &[f64]) -> f64 {
+    let xs: Vec<f64> = (0..errors.len()).map(|k| -(k as f64) * 2f64.ln()).collect();
+    let ys: Vec<f64> = errors.iter().map(|e| e.ln()).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let num: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let den: f64 = xs.iter().map(|x| (x - mx) * (x - mx)).sum();
+    num / den
+}
+
+fn order_on_linear(m: Method) -> f64 {
+    let mut f = Linear {
+        a: 0.3,
+        b: 1.0,
+        c: -1.0,
+    };
+    let y0 = Qp(1.0, 0.2);
+    let exact = f.exact(10.0, &y0);
+    let errs: Vec<f64> = [20, 40, 80, 160]
+        .iter()
+        .map(|&n| {
+            let y = integrate(&mut f, m, &y0, 10.0, n);
+            (y.0 - exact.0).abs().max((y.1 - exact.1).abs())
+        })
+        .collect();
+    measured_order(&errs)
+}
+
+fn order_on_riccati(m: Method) -> f64 {
+    let y0 = Qp(1.0, 2.0);
+    let t = 3.0;
+    let exact = Qp(1.0 / (1.0 + t), 2.0 / (1.0 + 2.0 * t));
+    let errs: Vec<f64> = [20, 40, 80, 160]
+        .iter()
+        .map(|&n| {
+            let y = integrate(&mut Riccati, m, &y0, t, n);
+            (y.0 - exact.0).abs().max((y.1 - exact.1).abs())
+        })
+        .collect();
+    measured_order(&errs)
+}
+
+// Asymptotic orders are reached to within ~0.1 at these step sizes (errors 1e-3..1e-9, far above
+// round-off); a method of the wrong order would miss by >= 0.8.
+#[test]
+fn ssp_rk2_is_second_order() {
+    let o = order_on_linear(Method::Rk2);
+    assert!((o - 2.0).abs() < 0.15, "order {o}");
+    let o = order_on_riccati(Method::Rk2);
+    assert!((o - 2.0).abs() < 0.15, "order {o}");
+}
+
+#[test]
+fn ssp_rk3_is_third_order() {
+    let o = order_on_linear(Method::Rk3);
+    assert!((o - 3.0).abs() < 0.15, "order {o}");
+    let o = order_on_riccati(Method::Rk3);
+    assert!((o - 3.0).abs() < 0.15, "order {o}");
+}
+
+#[test]
+fn leapfrog_is_second_order_on_a_non_separable_flow() {
+    let o = order_on_linear(Method::Leapfrog);
+    assert!((o - 2.0).abs() < 0.15, "order {o}");
+}
+
+#[test]
+fn leapfrog_conserves_the_quadratic_invariant_of_a_harmonic_oscillator() {
+    // q' = p, p' = -q: KDK keeps H = (q^2 + p^2)/2 bounded (symplectic); after 1000 periods the
+    // energy error stays at its O(dt^2) oscillation amplitude instead of drifting.
+    let mut f = Linear {
+        a: 0.0,
+        b: 1.0,
+        c: -1.0,
+    };
+    let y0 = Qp(1.0, 0.0);
+    let steps_per_period = 50;
+    let y = integrate(
+        &mut f,
+        Method::Leapfrog,
+        &y0,
+        1000.0 * std::f64::consts::TAU,
+        1000 * steps_per_period,
+    );
+    let energy = 0.5 * (y.0 * y.0 + y.1 * y.1);
+    let dt = std::f64::consts::TAU / steps_per_period as f64;
+    // Amplitude of the modified-energy oscillation: dt^2 / 8 relative.
+    assert!(
+        (energy - 0.5).abs() < 0.5 * dt * dt / 4.0,
+        "energy {energy}"
+    );
+}
+
+#[test]
+fn timestep_control_takes_the_most_restrictive_particle() {
+    let c = TimestepControl::Adaptive {
+        courant: 0.3,
+        accel: 0.25,
+        max: 1.0,
+    };
+    let dt = c.dt(&[1.0, 0.1, 2.0], &[1.0, 1.0, 0.5], &[0.0, 0.0, 1e4]);
+    // Courant: 0.3 * 0.1 / 1 = 0.03; acceleration: 0.25 sqrt(2 / 1e4) = 0.0035.
+    assert!((dt - 0.25 * (2e-4f64).sqrt()).abs() < 1e-15);
+    assert_eq!(
+        TimestepControl::Fixed(0.01)
+            .dt(&[1.0], &[1e9], &[1e9])
+            .to_bits(),
+        0.01f64.to_bits()
+    );
+    assert_eq!(c.dt(&[], &[], &[]).to_bits(), 1.0f64.to_bits());
+}

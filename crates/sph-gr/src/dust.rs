@@ -1,0 +1,95 @@
+//! Pressureless dust: with P = 0 and u = 0 (h = 1, no pair forces), eq. (30) becomes the
+//! geodesic equation in coordinate time, dS_i/dt = U^mu U^nu d_i g_{mu nu} / (2 U^0) with
+//! S_i = U_i, and eq. (39) gives de/dt = -U^mu U^nu d_t g_{mu nu} / (2 U^0). No density, no
+//! neighbour search: the cost is one metric evaluation per particle.
+
+use crate::SphError;
+use crate::state::State;
+use grsph_metric::Metric;
+use rayon::prelude::*;
+
+/// (dx/dt, dS/dt, de/dt) of one particle.
+type Rates = ([f64; 3], [f64; 3], f64);
+
+/// Test particles on geodesics of metric `M`.
+#[derive(Clone, Copy, Debug)]
+pub struct Geodesics<M> {
+    /// The background spacetime.
+    pub metric: M,
+}
+
+impl<M: Metric> Geodesics<M> {
+    /// dx^i/dt, dS_i/dt and de/dt for all particles (alpha_av rates are zero).
+    ///
+    /// From S_i = U_i: W = sqrt(1 + gamma^ij S_i S_j), V^i = gamma^ij S_j / W,
+    /// v^i = alpha V^i - beta^i, U^0 = W / alpha.
+    pub fn rhs(&self, t: f64, state: &State, out: &mut State) -> Result<(), SphError> {
+        let n = state.len();
+        out.resize(n);
+        let rates: Vec<Result<Rates, SphError>> = (0..n)
+            .into_par_iter()
+            .map(|a| {
+                let ev = [t, state.x[0][a], state.x[1][a], state.x[2][a]];
+                self.metric
+                    .check_event(&ev)
+                    .map_err(|source| SphError::Metric {
+                        particle: a,
+                        source,
+                    })?;
+                let m = self.metric.evaluate(&ev);
+                let s = [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]];
+                let g = &m.split.gamma_up;
+                let mut s_up = [0.0; 3];
+                for i in 0..3 {
+                    for j in 0..3 {
+                        s_up[i] += g[i][j] * s[j];
+                    }
+                }
+                let w = (1.0 + s_up[0] * s[0] + s_up[1] * s[1] + s_up[2] * s[2]).sqrt();
+                let alpha = m.split.alpha;
+                let v: [f64; 3] =
+                    core::array::from_fn(|i| alpha * s_up[i] / w - m.split.beta_up[i]);
+                let theta = w / alpha;
+                let vv = [1.0, v[0], v[1], v[2]];
+                let contract = |dg: &[[f64; 4]; 4]| {
+                    let mut acc = 0.0;
+                    for mu in 0..4 {
+                        for nu in 0..4 {
+                            acc += vv[mu] * vv[nu] * dg[mu][nu];
+                        }
+                    }
+                    0.5 * theta * acc
+                };
+                let mut ds = [0.0; 3];
+                if !M::IS_FLAT {
+                    for i in 0..3 {
+                        ds[i] = contract(&m.derivs.dg_dx[i]);
+                    }
+                }
+                let de = if M::IS_STATIC {
+                    0.0
+                } else {
+                    -contract(&m.derivs.dg_dt)
+                };
+                Ok((v, ds, de))
+            })
+            .collect();
+        for (a, r) in rates.into_iter().enumerate() {
+            let (v, ds, de) = r?;
+            for k in 0..3 {
+                out.x[k][a] = v[k];
+                out.s_dn[k][a] = ds[k];
+            }
+            out.e[a] = de;
+            out.alpha_av[a] = 0.0;
+        }
+        Ok(())
+    }
+}
+
+impl<M: Metric> grsph_integrate::Rhs<State> for Geodesics<M> {
+    type Error = SphError;
+    fn eval(&mut self, t: f64, y: &State, dydt: &mut State) -> Result<(), SphError> {
+        self.rhs(t, y, dydt)
+    }
+}

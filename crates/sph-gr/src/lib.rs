@@ -1,0 +1,99 @@
+//! The general-relativistic SPH equations of Rosswog (2010), "Relativistic smooth particle
+//! hydrodynamics on a given background spacetime", Class. Quantum Grav. 27, 114108.
+//!
+//! # Conventions
+//! Signature (-, +, +, +), G = c = 1, energies per baryon in units of m_0 c^2; coordinates and
+//! index names as in `docs/conventions.md`. Equation numbers (n) refer to Rosswog (2010); every
+//! formula is written out in `docs/equations.md`, section 3.
+//!
+//! # What is here
+//! - [`Sph`]: a particle system on metric `M` with kernel `K`, equation of state `E`,
+//!   dissipation model `Dm` and dimension `D`, all compile-time choices. [`Sph::rhs`] evaluates
+//!   the semi-discrete equations: the h-N iteration (14), (15) with grad-h factors (18),
+//!   con2prim, the momentum equation (30) and the energy equation (39), artificial viscosity
+//!   and conductivity, and the viscosity switch.
+//! - [`con2prim`](con2prim::con2prim): recovery of (v^i, n, u, P) from (N, S_i, e).
+//! - [`Geodesics`]: pressureless dust, which needs no neighbours: eq. (30) reduces to the
+//!   geodesic equation.
+//! - Struct-of-arrays particle data: [`State`] (evolved) and [`Derived`].
+
+pub mod con2prim;
+mod dust;
+pub mod eos;
+mod params;
+mod state;
+mod system;
+
+pub use dust::Geodesics;
+pub use eos::{Eos, IdealGas, Polytrope};
+pub use params::{
+    Dissipation, DissipationModel, DissipationParams, FullDissipation, Ideal, SphParams,
+};
+pub use state::{Derived, State};
+pub use system::{PairTerms, Sph, char_speeds};
+
+use grsph_metric::DomainError;
+use grsph_neighbors::NeighborError;
+
+/// Errors of the SPH evaluation; each names the particle and the offending value.
+#[derive(Debug, thiserror::Error)]
+pub enum SphError {
+    /// A parameter is out of range.
+    #[error("parameter {name} = {value} is invalid: {requirement}")]
+    Param {
+        /// Parameter name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+    /// A particle's field is out of range.
+    #[error("particle {particle}: {field} = {value} is invalid")]
+    BadParticle {
+        /// Particle index.
+        particle: usize,
+        /// Field name.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// State and particle set differ in size.
+    #[error("state has {state} particles but the system has {particles}")]
+    SizeMismatch {
+        /// Particles in the state.
+        state: usize,
+        /// Particles in the system.
+        particles: usize,
+    },
+    /// The h-N iteration failed for a particle.
+    #[error("particle {particle}: density iteration failed at h = {h}: {reason}")]
+    Density {
+        /// Particle index.
+        particle: usize,
+        /// Last smoothing length.
+        h: f64,
+        /// Why.
+        reason: &'static str,
+    },
+    /// con2prim failed for a particle.
+    #[error("particle {particle}: {source}")]
+    Con2Prim {
+        /// Particle index.
+        particle: usize,
+        /// The solver's error, with the state.
+        source: con2prim::Con2PrimError,
+    },
+    /// A particle is outside the spacetime's valid region (e.g. inside a Boyer-Lindquist
+    /// horizon).
+    #[error("particle {particle}: {source}")]
+    Metric {
+        /// Particle index.
+        particle: usize,
+        /// The metric's error.
+        source: DomainError,
+    },
+    /// The neighbour search failed.
+    #[error(transparent)]
+    Neighbors(#[from] NeighborError),
+}

@@ -1,0 +1,80 @@
+//! Tuning knobs, with defaults, and the compile-time choice of dissipation terms.
+
+use crate::con2prim::Con2PrimParams;
+
+/// Which artificial dissipation terms exist, decided at compile time: a term that is off is not
+/// in the compiled pair loop at all.
+pub trait DissipationModel: Copy + Send + Sync + core::fmt::Debug + Default {
+    /// Artificial viscosity in S and e.
+    const VISCOSITY: bool;
+    /// Artificial conductivity in e.
+    const CONDUCTIVITY: bool;
+}
+
+/// Dissipation with viscosity (`VISC`) and conductivity (`COND`) switched on or off.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Dissipation<const VISC: bool, const COND: bool>;
+
+impl<const VISC: bool, const COND: bool> DissipationModel for Dissipation<VISC, COND> {
+    const VISCOSITY: bool = VISC;
+    const CONDUCTIVITY: bool = COND;
+}
+
+/// No dissipation: the ideal-fluid equations (30) and (39) only.
+pub type Ideal = Dissipation<false, false>;
+/// Viscosity and conductivity.
+pub type FullDissipation = Dissipation<true, true>;
+
+/// Parameters of the artificial dissipation (used only by the terms that are compiled in).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DissipationParams {
+    /// Floor of the viscosity parameter alpha.
+    pub alpha_min: f64,
+    /// Ceiling of alpha (and its value when the switch is off).
+    pub alpha_max: f64,
+    /// Evolve alpha with the Morris & Monaghan (1997) switch; if false, alpha stays constant.
+    pub switch: bool,
+    /// Decay length in units of h of the switch: tau = h / (decay * c_s).
+    pub decay: f64,
+    /// Conductivity coefficient alpha_u.
+    pub alpha_u: f64,
+}
+
+impl Default for DissipationParams {
+    fn default() -> Self {
+        Self {
+            alpha_min: 0.1,
+            alpha_max: 1.0,
+            switch: true,
+            decay: 0.2,
+            alpha_u: 1.0,
+        }
+    }
+}
+
+/// Parameters of the SPH discretisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SphParams {
+    /// eta of h = eta (nu / N)^(1/D) (eq. 15 generalised to unequal nu).
+    pub eta: f64,
+    /// Include the grad-h factors Omega (eq. 18); if false Omega = 1.
+    pub grad_h: bool,
+    /// Relative tolerance of the h-N iteration.
+    pub h_tol: f64,
+    /// con2prim settings.
+    pub con2prim: Con2PrimParams,
+    /// Dissipation settings.
+    pub dissipation: DissipationParams,
+}
+
+impl Default for SphParams {
+    fn default() -> Self {
+        Self {
+            eta: 1.2,
+            grad_h: true,
+            h_tol: 1e-12,
+            con2prim: Con2PrimParams::default(),
+            dissipation: DissipationParams::default(),
+        }
+    }
+}

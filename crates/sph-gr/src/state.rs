@@ -1,0 +1,212 @@
+//! Particle data as structs of arrays: the evolved state, and the quantities derived from it in
+//! each right-hand-side evaluation.
+
+/// The evolved variables of all particles (struct of arrays). Positions always have three
+/// components; in D < 3 only the first D enter the kernel sums (planar or cylindrical symmetry),
+/// the others are still advected so that transverse velocities are kept.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct State {
+    /// Coordinate positions x^i.
+    pub x: [Vec<f64>; 3],
+    /// Canonical momentum per baryon S_i (Rosswog 2010, eq. 26).
+    pub s_dn: [Vec<f64>; 3],
+    /// Canonical energy per baryon e (eq. 32).
+    pub e: Vec<f64>,
+    /// Artificial-viscosity parameter alpha of each particle (evolved by the shock switch).
+    pub alpha_av: Vec<f64>,
+}
+
+impl State {
+    /// A state of `n` particles, all zero.
+    pub fn zeros(n: usize) -> Self {
+        Self {
+            x: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            s_dn: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            e: vec![0.0; n],
+            alpha_av: vec![0.0; n],
+        }
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.e.len()
+    }
+
+    /// True if there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.e.is_empty()
+    }
+
+    /// All arrays, mutably, in a fixed order (for element-wise arithmetic).
+    pub fn arrays_mut(&mut self) -> [&mut Vec<f64>; 8] {
+        let [x0, x1, x2] = &mut self.x;
+        let [s0, s1, s2] = &mut self.s_dn;
+        [x0, x1, x2, s0, s1, s2, &mut self.e, &mut self.alpha_av]
+    }
+
+    /// All arrays in the same order as [`State::arrays_mut`].
+    pub fn arrays(&self) -> [&Vec<f64>; 8] {
+        let [x0, x1, x2] = &self.x;
+        let [s0, s1, s2] = &self.s_dn;
+        [x0, x1, x2, s0, s1, s2, &self.e, &self.alpha_av]
+    }
+
+    /// Resizes every array to `n` particles (new entries zero).
+    pub fn resize(&mut self, n: usize) {
+        for a in self.arrays_mut() {
+            a.resize(n, 0.0);
+        }
+    }
+}
+
+/// Quantities derived from the state in one right-hand-side evaluation (struct of arrays).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Derived {
+    /// Smoothing length h (eq. 15, generalised to unequal nu).
+    pub h: Vec<f64>,
+    /// Computing-frame baryon number density N (eq. 14).
+    pub n_comp: Vec<f64>,
+    /// grad-h factor Omega (eq. 18).
+    pub omega: Vec<f64>,
+    /// Rest-frame baryon number density n.
+    pub n: Vec<f64>,
+    /// Specific internal energy u.
+    pub u: Vec<f64>,
+    /// Pressure P.
+    pub p: Vec<f64>,
+    /// Specific enthalpy 1 + u + P / n.
+    pub enthalpy: Vec<f64>,
+    /// Coordinate velocity v^i.
+    pub v_up: [Vec<f64>; 3],
+    /// Eulerian velocity V^i.
+    pub vel_up: [Vec<f64>; 3],
+    /// Generalised Lorentz factor Theta = U^0.
+    pub theta: Vec<f64>,
+    /// Lorentz factor W with respect to normal observers.
+    pub lorentz: Vec<f64>,
+    /// Relativistic sound speed c_s.
+    pub cs: Vec<f64>,
+    /// sqrt(-g) at the particle.
+    pub sqrt_g: Vec<f64>,
+    /// Lapse alpha at the particle.
+    pub lapse: Vec<f64>,
+    /// Shift beta^i at the particle.
+    pub shift: [Vec<f64>; 3],
+    /// gamma^ij at the particle, in the order xx, xy, xz, yy, yz, zz.
+    pub gamma_up: [Vec<f64>; 6],
+    /// Largest characteristic coordinate speed along the D coordinate axes (for the Courant
+    /// condition).
+    pub v_char: Vec<f64>,
+    /// dN/dt of eq. (19), the compression rate that drives the viscosity switch.
+    pub dn_dt: Vec<f64>,
+    /// Pressure of the previous evaluation (con2prim's starting guess).
+    pub p_guess: Vec<f64>,
+    /// Particles recovered in the cold limit in the last evaluation (see con2prim).
+    pub cold_limit_count: usize,
+}
+
+impl Derived {
+    /// Resizes every array to `n` particles.
+    pub fn resize(&mut self, n: usize) {
+        let Derived {
+            h,
+            n_comp,
+            omega,
+            n: nn,
+            u,
+            p,
+            enthalpy,
+            v_up,
+            vel_up,
+            theta,
+            lorentz,
+            cs,
+            sqrt_g,
+            lapse,
+            shift,
+            gamma_up,
+            v_char,
+            dn_dt,
+            p_guess,
+            cold_limit_count: _,
+        } = self;
+        for a in [
+            h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, dn_dt,
+            p_guess,
+        ] {
+            a.resize(n, 0.0);
+        }
+        for a in v_up
+            .iter_mut()
+            .chain(vel_up.iter_mut())
+            .chain(shift.iter_mut())
+            .chain(gamma_up.iter_mut())
+        {
+            a.resize(n, 0.0);
+        }
+    }
+}
+
+impl grsph_integrate::OdeState for State {
+    fn axpy(&mut self, a: f64, x: &Self) {
+        for (dst, src) in self.arrays_mut().into_iter().zip(x.arrays()) {
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d += a * s;
+            }
+        }
+    }
+
+    fn lincomb(&mut self, a: f64, b: f64, x: &Self) {
+        for (dst, src) in self.arrays_mut().into_iter().zip(x.arrays()) {
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d = a * *d + b * s;
+            }
+        }
+    }
+}
+
+/// Positions are x; momenta are S_i, e and the viscosity parameter.
+impl grsph_integrate::SplitState for State {
+    fn drift(&mut self, a: f64, rate: &Self) {
+        for k in 0..3 {
+            for (d, s) in self.x[k].iter_mut().zip(&rate.x[k]) {
+                *d += a * s;
+            }
+        }
+    }
+
+    fn kick(&mut self, a: f64, rate: &Self) {
+        for (dst, src) in self.arrays_mut().into_iter().zip(rate.arrays()).skip(3) {
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d += a * s;
+            }
+        }
+    }
+
+    fn position_diff(&self, other: &Self) -> f64 {
+        max_diff(
+            self.arrays().into_iter().take(3),
+            other.arrays().into_iter().take(3),
+        )
+    }
+
+    fn momentum_diff(&self, other: &Self) -> f64 {
+        max_diff(
+            self.arrays().into_iter().skip(3),
+            other.arrays().into_iter().skip(3),
+        )
+    }
+}
+
+fn max_diff<'a>(
+    a: impl Iterator<Item = &'a Vec<f64>>,
+    b: impl Iterator<Item = &'a Vec<f64>>,
+) -> f64 {
+    let mut m = 0.0f64;
+    for (x, y) in a.zip(b) {
+        for (u, v) in x.iter().zip(y) {
+            m = m.max((u - v).abs());
+        }
+    }
+    m
+}

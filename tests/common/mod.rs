@@ -1,0 +1,102 @@
+//! Shared set-up for the whole-system tests: random particle clouds with consistent evolved
+//! variables on any spacetime.
+
+#![allow(dead_code)]
+
+use grsph::kernel::Kernel;
+use grsph::metric::Metric;
+use grsph::neighbors::BoxDomain;
+use grsph::sph::con2prim::prim2con_w;
+use grsph::sph::{DissipationModel, Eos, Sph, SphParams, State};
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Primitive state of one particle: Eulerian velocity direction (unit, coordinate), Lorentz
+/// factor and specific internal energy.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Prim {
+    pub(crate) dir: [f64; 3],
+    pub(crate) w: f64,
+    pub(crate) u: f64,
+}
+
+/// A random cloud of `n` particles in the box [c - half, c + half]^D (other coordinates at c),
+/// with baryon numbers in [0.5, 1.5], Lorentz factors in [1, w_max] and u in [0.01, 2].
+pub(crate) fn random_cloud<const D: usize>(
+    seed: u64,
+    n: usize,
+    center: [f64; 3],
+    half: f64,
+    w_max: f64,
+) -> (Vec<[f64; 3]>, Vec<f64>, Vec<Prim>) {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut pos = Vec::with_capacity(n);
+    let mut nu = Vec::with_capacity(n);
+    let mut prim = Vec::with_capacity(n);
+    for _ in 0..n {
+        let mut x = center;
+        for k in 0..D {
+            x[k] += half * (2.0 * rng.random::<f64>() - 1.0);
+        }
+        pos.push(x);
+        nu.push(0.5 + rng.random::<f64>());
+        // Isotropic direction (in 1D the velocity still has transverse components).
+        let cz = 2.0 * rng.random::<f64>() - 1.0;
+        let ph = std::f64::consts::TAU * rng.random::<f64>();
+        let sz = (1.0 - cz * cz).sqrt();
+        let w = 1.0 + (w_max - 1.0) * rng.random::<f64>();
+        let u = 0.01 + 2.0 * rng.random::<f64>();
+        prim.push(Prim {
+            dir: [sz * ph.cos(), sz * ph.sin(), cz],
+            w,
+            u,
+        });
+    }
+    (pos, nu, prim)
+}
+
+/// Builds the system and a state whose (S, e) match `prim` at the summed densities N.
+pub(crate) fn build<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(
+    metric: M,
+    kernel: K,
+    eos: E,
+    params: SphParams,
+    pos: &[[f64; 3]],
+    nu: Vec<f64>,
+    prim: &[Prim],
+    h_guess: f64,
+) -> (Sph<M, K, E, Dm, D>, State) {
+    let n = pos.len();
+    let mut sys =
+        Sph::<M, K, E, Dm, D>::new(metric, kernel, eos, params, BoxDomain::open(), nu, h_guess)
+            .expect("valid parameters");
+    let mut st = State::zeros(n);
+    for a in 0..n {
+        for k in 0..3 {
+            st.x[k][a] = pos[a][k];
+        }
+        st.alpha_av[a] = 0.3 + 0.5 * (a % 7) as f64 / 7.0;
+    }
+    sys.density(&st).expect("density converges");
+    for a in 0..n {
+        let ev = [0.0, pos[a][0], pos[a][1], pos[a][2]];
+        let split = metric.split(&ev);
+        // Scale the direction to gamma-norm sqrt(1 - 1/W^2).
+        let d = prim[a].dir;
+        let mut norm2 = 0.0;
+        for i in 0..3 {
+            for j in 0..3 {
+                norm2 += split.gamma_dn[i][j] * d[i] * d[j];
+            }
+        }
+        let vmag = (1.0 - 1.0 / (prim[a].w * prim[a].w)).sqrt() / norm2.sqrt();
+        let vel = [d[0] * vmag, d[1] * vmag, d[2] * vmag];
+        let n_rest = sys.derived.n_comp[a] / (split.sqrt_gamma * prim[a].w);
+        let c = prim2con_w(&eos, &split, vel, prim[a].w, n_rest, prim[a].u);
+        for k in 0..3 {
+            st.s_dn[k][a] = c.s_dn[k];
+        }
+        st.e[a] = c.e;
+    }
+    (sys, st)
+}
