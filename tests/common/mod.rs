@@ -75,7 +75,9 @@ pub(crate) fn build<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D:
         for k in 0..3 {
             st.x[k][a] = pos[a][k];
         }
-        st.alpha_av[a] = 0.3 + 0.5 * (a % 7) as f64 / 7.0;
+        // Varied viscosity parameters, as a function of nu so that relabelling and rotating the
+        // particle set carries them along.
+        st.alpha_av[a] = 0.2 + 0.6 * (sys.nu[a] - 0.5);
     }
     sys.density(&st).expect("density converges");
     for a in 0..n {
