@@ -1,0 +1,122 @@
+//! Martí & Müller (2003, Living Rev. Relativ. 6, 7) problem 1 in 1D on Minkowski, through the
+//! general-relativistic equations: left n = 10, P = 40/3; right n = 1, P = 1e-6; Gamma = 5/3;
+//! run to t = 0.4. It must finish without NaN, negative pressure or negative internal energy,
+//! and conserve sum nu S_x and sum nu e to round-off (SSP-RK3 preserves linear invariants of a
+//! right-hand side whose sums vanish). The comparison with the exact solution is the
+//! validation suite's job; the shell density is printed for information
+//! (`-- --nocapture`; exact 5.07).
+
+use grsph::integrate::{TimestepControl, Workspace, ssp_rk3};
+use grsph::kernel::CubicSpline;
+use grsph::metric::Minkowski;
+use grsph::neighbors::BoxDomain;
+use grsph::sph::{FullDissipation, IdealGas, Sph, SphParams, State};
+
+#[test]
+fn marti_mueller_problem_1_runs_to_the_end_and_conserves() {
+    let gamma = 5.0 / 3.0;
+    let (n_l, p_l, n_r, p_r) = (10.0, 40.0 / 3.0, 1.0, 1e-6);
+    // Equal baryon number: spacing nu / n on each side; the flow region is [0.2, 0.85] at
+    // t = 0.4, so particles fill [-0.2, 1.2] and the open edges stay out of it.
+    let nu = 0.7 * n_l / 500.0;
+    let mut xs = Vec::new();
+    let mut x = 0.5 - 0.5 * nu / n_l;
+    while x > -0.2 {
+        xs.push(x);
+        x -= nu / n_l;
+    }
+    x = 0.5 + 0.5 * nu / n_r;
+    while x < 1.2 {
+        xs.push(x);
+        x += nu / n_r;
+    }
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len();
+    let eos = IdealGas { gamma };
+    let params = SphParams::default();
+    let mut sys = Sph::<_, _, _, FullDissipation, 1>::new(
+        Minkowski,
+        CubicSpline,
+        eos,
+        params,
+        BoxDomain::open(),
+        vec![nu; n],
+        params.eta * nu / n_l,
+    )
+    .unwrap();
+    let mut st = State::zeros(n);
+    for (a, &xa) in xs.iter().enumerate() {
+        st.x[0][a] = xa;
+        let (nn, p) = if xa < 0.5 { (n_l, p_l) } else { (n_r, p_r) };
+        // At rest: S = 0 and e = 1 + u (eq. 32 with Theta = 1); u from the nominal state.
+        st.e[a] = 1.0 + p / ((gamma - 1.0) * nn);
+        st.alpha_av[a] = params.dissipation.alpha_max;
+    }
+    let total = |st: &State, nu: &[f64]| -> (f64, f64) {
+        let mut s = (0.0, 0.0);
+        for a in 0..st.len() {
+            s.0 += nu[a] * st.s_dn[0][a];
+            s.1 += nu[a] * st.e[a];
+        }
+        s
+    };
+    let (s0, e0) = total(&st, &sys.nu);
+    let mut ws = Workspace::new(&st);
+    let mut rates = State::zeros(n);
+    let control = TimestepControl::Adaptive {
+        courant: 0.3,
+        accel: 0.0,
+        max: 0.01,
+    };
+    let (mut t, t_end) = (0.0, 0.4);
+    let mut steps = 0;
+    while t < t_end {
+        sys.rhs(t, &st, &mut rates).unwrap();
+        let dt = control
+            .dt(&sys.derived.h, &sys.derived.v_char, &[])
+            .min(t_end - t);
+        ssp_rk3(&mut sys, t, dt, &mut st, &mut ws)
+            .unwrap_or_else(|e| panic!("step {steps} at t = {t}: {e}"));
+        t += dt;
+        steps += 1;
+        assert!(steps < 100_000, "time step collapsed at t = {t}");
+    }
+    sys.rhs(t, &st, &mut rates).unwrap();
+    let d = &sys.derived;
+    for a in 0..n {
+        assert!(
+            d.p[a].is_finite() && d.p[a] >= 0.0,
+            "particle {a}: P = {}",
+            d.p[a]
+        );
+        assert!(
+            d.u[a].is_finite() && d.u[a] >= 0.0,
+            "particle {a}: u = {}",
+            d.u[a]
+        );
+        assert!(
+            st.x[0][a].is_finite() && d.v_up[0][a].abs() < 1.0,
+            "particle {a}: v = {}",
+            d.v_up[0][a]
+        );
+    }
+    let (s1, e1) = total(&st, &sys.nu);
+    let scale_s: f64 = (0..n).map(|a| sys.nu[a] * st.s_dn[0][a].abs()).sum();
+    let drift_s = (s1 - s0).abs() / scale_s;
+    let drift_e = (e1 - e0).abs() / e0;
+    // Shell between contact and shock: the largest rest density right of the interface.
+    let shell = (0..n)
+        .filter(|&a| st.x[0][a] > 0.55)
+        .map(|a| d.n[a])
+        .fold(0.0f64, f64::max);
+    eprintln!(
+        "Marti & Mueller 1: {n} particles, {steps} steps, momentum drift {drift_s:e} (of sum nu |S|), \
+         energy drift {drift_e:e}, max shell density {shell:.3} (exact 5.07), cold-limit recoveries {}",
+        d.cold_limit_count
+    );
+    // Round-off per step ~ n eps, accumulated over the steps at random: far below 1e-11.
+    assert!(
+        drift_s < 1e-11 && drift_e < 1e-11,
+        "drift S {drift_s:e}, e {drift_e:e}"
+    );
+}
