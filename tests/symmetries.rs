@@ -113,7 +113,7 @@ proptest! {
     }
 
     #[test]
-    fn translation_and_rotation_on_minkowski(seed in any::<u64>(), n in 30usize..90, phi in 0.0..6.28f64) {
+    fn translation_and_rotation_on_minkowski(seed in any::<u64>(), n in 30usize..90, phi in 0.0..std::f64::consts::TAU) {
         let (pos, nu, prim) = random_cloud::<3>(seed, n, [0.0; 3], 1.0, 10.0);
         let (_, _, out) = rates::<_, FullDissipation, 3>(Minkowski, &pos, &nu, &prim);
         let (ss, se) = scale(&out);
@@ -141,7 +141,7 @@ proptest! {
     }
 
     #[test]
-    fn rotation_about_the_spin_axis_on_kerr(seed in any::<u64>(), n in 40usize..100, phi in 0.0..6.28f64) {
+    fn rotation_about_the_spin_axis_on_kerr(seed in any::<u64>(), n in 40usize..100, phi in 0.0..std::f64::consts::TAU) {
         let ks = KerrSchild::new(1.0, 0.9).unwrap();
         let (pos, nu, prim) = random_cloud::<3>(seed, n, [6.0, 2.0, 1.0], 1.5, 10.0);
         let (_, _, out) = rates::<_, FullDissipation, 3>(ks, &pos, &nu, &prim);

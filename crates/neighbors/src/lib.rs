@@ -343,6 +343,15 @@ pub fn build_neighbor_list_with<const D: usize>(
     Ok(symmetrise(&gather))
 }
 
+impl NeighborList {
+    /// The symmetric lists from gather lists: `gather[a]` holds, sorted, the b != a with
+    /// |r_ab| < R h_a; the result adds every a to the list of each such b (the scatter half),
+    /// so that row a holds all b with |r_ab| < max(R h_a, R h_b).
+    pub fn from_gather(gather: &[Vec<u32>]) -> Self {
+        symmetrise(gather)
+    }
+}
+
 /// The union of each gather list with its transpose, as CSR with sorted rows.
 fn symmetrise(gather: &[Vec<u32>]) -> NeighborList {
     let n = gather.len();

@@ -8,7 +8,7 @@ use crate::params::{DissipationModel, SphParams};
 use crate::state::{Derived, State};
 use grsph_kernel::Kernel;
 use grsph_metric::Metric;
-use grsph_neighbors::{BoxDomain, NeighborList, Scratch, Search, build_neighbor_list_with};
+use grsph_neighbors::{BoxDomain, NeighborList, Scratch, Search};
 use rayon::prelude::*;
 use std::marker::PhantomData;
 
@@ -163,7 +163,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         for attempt in 0..8 {
             let capped = self.cap_radius(radius);
             let search = Search::new(&self.points, self.domain, capped)?;
-            let results: Vec<Result<(f64, f64, f64), DensityFail>> = (0..n)
+            let results: Vec<Result<HSolution, DensityFail>> = (0..n)
                 .into_par_iter()
                 .map_init(
                     || (Scratch::default(), Vec::new(), Vec::new()),
@@ -195,14 +195,19 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 radius *= 2.0;
                 continue;
             }
+            let mut gather = Vec::with_capacity(n);
             for (a, r) in results.into_iter().enumerate() {
-                let (h, nc, om) = r.unwrap_or((f64::NAN, f64::NAN, f64::NAN));
-                self.derived.h[a] = h;
-                self.derived.n_comp[a] = nc;
-                self.derived.omega[a] = om;
+                let Ok(sol) = r else {
+                    unreachable!("errors were returned above")
+                };
+                self.derived.h[a] = sol.h;
+                self.derived.n_comp[a] = sol.n_comp;
+                self.derived.omega[a] = sol.omega;
+                gather.push(sol.gather);
             }
-            self.neighbors =
-                build_neighbor_list_with(&search, &self.points, &self.derived.h, support)?;
+            // The candidates within R h_a are the gather half of the neighbour lists; adding
+            // the scatter half (b with |r_ab| < R h_b) completes them.
+            self.neighbors = NeighborList::from_gather(&gather);
             return Ok(());
         }
         unreachable!("the loop returns within 8 attempts")
@@ -219,8 +224,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     }
 
     /// One particle's h-N iteration: F(h) = sum_b nu_b W(r_ab, h) - nu_a (eta / h)^D = 0 by
-    /// Newton-Raphson with F'(h) = sum_b nu_b dW/dh + D nu_a eta^D / h^(D+1), safeguarded by
-    /// bisection. Returns (h, N, Omega).
+    /// Newton-Raphson from the previous h with F'(h) = sum_b nu_b dW/dh + D nu_a eta^D / h^(D+1),
+    /// safeguarded by bisection once the root is bracketed. F < 0 as h -> 0 (only the
+    /// self-contribution, checked in `new`) and F > 0 for h large enough, so a root exists.
     fn solve_h(
         &self,
         search: &Search<D>,
@@ -228,105 +234,90 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         scratch: &mut Scratch,
         cand: &mut Vec<u32>,
         dist: &mut Vec<f64>,
-    ) -> Result<(f64, f64, f64), DensityFail> {
+    ) -> Result<HSolution, DensityFail> {
         let support = K::SUPPORT;
         let nu_a = self.nu[a];
         let eta_d = self.params.eta.powi(D as i32);
-        let mut h_search = 1.3 * self.derived.h[a];
-        'requery: loop {
-            if support * h_search > search.max_radius() {
-                return Err(DensityFail::NeedRadius);
-            }
-            cand.clear();
-            dist.clear();
-            search.within(
-                &self.points,
-                &self.points[a],
-                support * h_search,
-                scratch,
-                cand,
-            );
-            // Sorting makes the sums independent of the tree's visiting order.
-            cand.sort_unstable();
-            for &b in cand.iter() {
-                let d = self
-                    .domain
-                    .separation(&self.points[a], &self.points[b as usize]);
-                dist.push(d.iter().map(|c| c * c).sum::<f64>().sqrt());
-            }
-            let eval = |h: f64| -> (f64, f64, f64) {
-                let (mut nsum, mut dnsum) = (0.0, 0.0);
-                for (&b, &r) in cand.iter().zip(dist.iter()) {
-                    let k = self.kernel.eval::<D>(r, h);
-                    nsum += self.nu[b as usize] * k.w;
-                    dnsum += self.nu[b as usize] * k.dw_dh;
+        let mut h = self.derived.h[a];
+        // Candidates within 1.15 R h_prev cover the usual change of h in one step; a larger
+        // change triggers a wider query.
+        let mut h_search = 1.15 * h;
+        let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+        let mut queried_for = 0.0;
+        for _ in 0..500 {
+            if h_search > queried_for {
+                if support * h_search > search.max_radius() {
+                    return Err(DensityFail::NeedRadius);
                 }
-                let target = nu_a * eta_d / h.powi(D as i32);
-                (nsum - target, dnsum + D as f64 * target / h, dnsum)
-            };
-            // Bracket: F < 0 at small h (self-contribution only), F > 0 at large h.
-            let mut h = self.derived.h[a].min(h_search);
-            let (mut lo, mut hi) = (0.0, f64::INFINITY);
-            let mut f = eval(h).0;
-            for _ in 0..200 {
-                if f < 0.0 {
-                    lo = h;
-                    h *= 1.25;
-                    if h > h_search {
-                        h_search = 1.5 * h;
-                        continue 'requery;
-                    }
+                cand.clear();
+                dist.clear();
+                search.within(
+                    &self.points,
+                    &self.points[a],
+                    support * h_search,
+                    scratch,
+                    cand,
+                );
+                // Sorting makes the sums independent of the tree's visiting order.
+                cand.sort_unstable();
+                for &b in cand.iter() {
+                    let d = self
+                        .domain
+                        .separation(&self.points[a], &self.points[b as usize]);
+                    dist.push(d.iter().map(|c| c * c).sum::<f64>().sqrt());
+                }
+                queried_for = h_search;
+            }
+            let (mut nsum, mut dnsum) = (0.0, 0.0);
+            for (&b, &r) in cand.iter().zip(dist.iter()) {
+                let k = self.kernel.eval::<D>(r, h);
+                nsum += self.nu[b as usize] * k.w;
+                dnsum += self.nu[b as usize] * k.dw_dh;
+            }
+            let target = nu_a * eta_d / h.powi(D as i32);
+            let f = nsum - target;
+            let df = dnsum + D as f64 * target / h;
+            if f < 0.0 {
+                lo = lo.max(h);
+            } else {
+                hi = hi.min(h);
+            }
+            let mut next = h - f / df;
+            if !(next > lo && next < hi && next.is_finite()) {
+                next = if hi.is_finite() {
+                    0.5 * (lo + hi)
                 } else {
-                    hi = h;
-                    break;
-                }
-                f = eval(h).0;
+                    2.0 * h
+                };
             }
-            if !hi.is_finite() {
-                return Err(DensityFail::NoRoot { h });
-            }
-            if lo == 0.0 {
-                let mut l = hi;
-                for _ in 0..200 {
-                    l *= 0.8;
-                    if eval(l).0 < 0.0 {
-                        lo = l;
-                        break;
-                    }
-                }
-                if lo == 0.0 {
-                    return Err(DensityFail::NoRoot { h: hi });
-                }
-            }
-            h = 0.5 * (lo + hi);
-            for _ in 0..200 {
-                let (f, df, _) = eval(h);
-                if f < 0.0 {
-                    lo = h;
+            let converged = (next - h).abs() <= self.params.h_tol * h;
+            if converged {
+                // eq. (18) with dh/dN = -h / (D N).
+                let omega = if self.params.grad_h {
+                    1.0 + h / (D as f64 * nsum) * dnsum
                 } else {
-                    hi = h;
-                }
-                let mut next = h - f / df;
-                if !(next > lo && next < hi) {
-                    next = 0.5 * (lo + hi);
-                }
-                let done =
-                    (next - h).abs() <= self.params.h_tol * h || hi - lo <= self.params.h_tol * h;
-                h = next;
-                if done {
-                    let (f, _, dnsum) = eval(h);
-                    let nc = f + nu_a * eta_d / h.powi(D as i32);
-                    // eq. (18) with dh/dN = -h / (D N).
-                    let omega = if self.params.grad_h {
-                        1.0 + h / (D as f64 * nc) * dnsum
-                    } else {
-                        1.0
-                    };
-                    return Ok((h, nc, omega));
-                }
+                    1.0
+                };
+                let r_max = support * h;
+                let gather = cand
+                    .iter()
+                    .zip(dist.iter())
+                    .filter(|&(&b, &r)| r < r_max && b as usize != a)
+                    .map(|(&b, _)| b)
+                    .collect();
+                return Ok(HSolution {
+                    h,
+                    n_comp: nsum,
+                    omega,
+                    gather,
+                });
             }
-            return Err(DensityFail::NoRoot { h });
+            h = next;
+            if h > h_search {
+                h_search = 1.2 * h;
+            }
         }
+        Err(DensityFail::NoRoot { h })
     }
 
     /// con2prim for every particle, with the metric evaluated once per particle; stores the
@@ -602,6 +593,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> grsph_i
     fn eval(&mut self, t: f64, y: &State, dydt: &mut State) -> Result<(), SphError> {
         self.rhs(t, y, dydt)
     }
+}
+
+/// One particle's converged h-N iteration.
+struct HSolution {
+    h: f64,
+    n_comp: f64,
+    omega: f64,
+    /// Sorted b != a with |r_ab| < R h.
+    gather: Vec<u32>,
 }
 
 /// Why one particle's h-N iteration stopped.
