@@ -6,14 +6,34 @@
 //! validation suite's job; the shell density is printed for information
 //! (`-- --nocapture`; exact 5.07).
 
-use grsph::integrate::{TimestepControl, Workspace, ssp_rk3};
+use grsph::integrate::{LeapfrogParams, TimestepControl, Workspace, leapfrog, ssp_rk2, ssp_rk3};
 use grsph::kernel::CubicSpline;
 use grsph::metric::Minkowski;
 use grsph::neighbors::BoxDomain;
 use grsph::sph::{FullDissipation, IdealGas, Sph, SphParams, State};
 
+#[derive(Clone, Copy, Debug)]
+enum Integrator {
+    Rk2,
+    Rk3,
+    Leapfrog,
+}
+
 #[test]
 fn marti_mueller_problem_1_runs_to_the_end_and_conserves() {
+    run(Integrator::Rk3, 0.4);
+}
+
+/// The other integrators drive the same system through the start of the problem (the
+/// strongest gradients) and keep the linear invariants too: each of their stages adds
+/// dt * (rates whose nu-weighted sums vanish).
+#[test]
+fn marti_mueller_problem_1_start_with_rk2_and_leapfrog() {
+    run(Integrator::Rk2, 0.05);
+    run(Integrator::Leapfrog, 0.05);
+}
+
+fn run(integrator: Integrator, t_end: f64) {
     let gamma = 5.0 / 3.0;
     let (n_l, p_l, n_r, p_r) = (10.0, 40.0 / 3.0, 1.0, 1e-6);
     // Equal baryon number: spacing nu / n on each side; the flow region is [0.2, 0.85] at
@@ -68,15 +88,25 @@ fn marti_mueller_problem_1_runs_to_the_end_and_conserves() {
         accel: 0.0,
         max: 0.01,
     };
-    let (mut t, t_end) = (0.0, 0.4);
+    let mut t = 0.0;
+    // Viscosity acts only between approaching pairs, so F is not smooth in p and the implicit
+    // kick's fixed-point iteration need not converge: use the explicit kick-drift-kick.
+    let lp = LeapfrogParams {
+        implicit: false,
+        ..LeapfrogParams::default()
+    };
     let mut steps = 0;
     while t < t_end {
         sys.rhs(t, &st, &mut rates).unwrap();
         let dt = control
             .dt(&sys.derived.h, &sys.derived.v_char, &[])
             .min(t_end - t);
-        ssp_rk3(&mut sys, t, dt, &mut st, &mut ws)
-            .unwrap_or_else(|e| panic!("step {steps} at t = {t}: {e}"));
+        let res = match integrator {
+            Integrator::Rk2 => ssp_rk2(&mut sys, t, dt, &mut st, &mut ws),
+            Integrator::Rk3 => ssp_rk3(&mut sys, t, dt, &mut st, &mut ws),
+            Integrator::Leapfrog => leapfrog(&mut sys, t, dt, &mut st, &mut ws, &lp),
+        };
+        res.unwrap_or_else(|e| panic!("{integrator:?} step {steps} at t = {t}: {e}"));
         t += dt;
         steps += 1;
         assert!(steps < 100_000, "time step collapsed at t = {t}");
@@ -110,7 +140,7 @@ fn marti_mueller_problem_1_runs_to_the_end_and_conserves() {
         .map(|a| d.n[a])
         .fold(0.0f64, f64::max);
     eprintln!(
-        "Marti & Mueller 1: {n} particles, {steps} steps, momentum drift {drift_s:e} (of sum nu |S|), \
+        "Marti & Mueller 1 ({integrator:?}, t = {t_end}): {n} particles, {steps} steps, momentum drift {drift_s:e} (of sum nu |S|), \
          energy drift {drift_e:e}, max shell density {shell:.3} (exact 5.07), cold-limit recoveries {}",
         d.cold_limit_count
     );

@@ -130,9 +130,16 @@ pub fn ssp_rk3<S: OdeState, F: Rhs<S>>(
     Ok(())
 }
 
-/// Settings of the leapfrog's fixed-point iterations.
+/// Settings of the leapfrog.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LeapfrogParams {
+    /// Solve the implicit stages (second order and symmetric for non-separable systems). If
+    /// false, the explicit kick-drift-kick p_half = p + dt/2 F(q_n, p_n),
+    /// q_new = q + dt v(q_n, p_half), p_new = p_half + dt/2 F(q_new, p_half) is used: second
+    /// order when v depends on p only and F on q only, first order in the cross dependences.
+    /// Use it where F is not smooth in p (artificial viscosity acts only between approaching
+    /// particles, which defeats the fixed-point iteration).
+    pub implicit: bool,
     /// Stop when the largest change of an iterate is below `tol` (absolute, in the state's
     /// units).
     pub tol: f64,
@@ -143,6 +150,7 @@ pub struct LeapfrogParams {
 impl Default for LeapfrogParams {
     fn default() -> Self {
         Self {
+            implicit: true,
             tol: 1e-12,
             max_iter: 50,
         }
@@ -166,6 +174,15 @@ pub fn leapfrog<S: SplitState, F: Rhs<S>>(
     params: &LeapfrogParams,
 ) -> Result<(), StepError<F::Error>> {
     let h = 0.5 * dt;
+    if !params.implicit {
+        f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
+        y.kick(h, &ws.k);
+        f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
+        y.drift(dt, &ws.k);
+        f.eval(t + dt, y, &mut ws.k).map_err(StepError::Rhs)?;
+        y.kick(h, &ws.k);
+        return Ok(());
+    }
     // Implicit kick: iterate p_half = p_n + h F(q_n, p_half).
     ws.y1.clone_from(y);
     let mut converged = false;

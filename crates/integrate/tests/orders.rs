@@ -82,6 +82,7 @@ enum Method {
     Rk2,
     Rk3,
     Leapfrog,
+    ExplicitLeapfrog,
 }
 
 fn integrate<F: Rhs<Qp, Error = ()>>(
@@ -95,8 +96,13 @@ fn integrate<F: Rhs<Qp, Error = ()>>(
     let mut y = y0.clone();
     let mut ws = Workspace::new(&y);
     let lp = LeapfrogParams {
+        implicit: true,
         tol: 1e-15,
         max_iter: 100,
+    };
+    let explicit = LeapfrogParams {
+        implicit: false,
+        ..lp
     };
     for k in 0..steps {
         let t = k as f64 * dt;
@@ -104,6 +110,7 @@ fn integrate<F: Rhs<Qp, Error = ()>>(
             Method::Rk2 => ssp_rk2(f, t, dt, &mut y, &mut ws).unwrap(),
             Method::Rk3 => ssp_rk3(f, t, dt, &mut y, &mut ws).unwrap(),
             Method::Leapfrog => leapfrog(f, t, dt, &mut y, &mut ws, &lp).unwrap(),
+            Method::ExplicitLeapfrog => leapfrog(f, t, dt, &mut y, &mut ws, &explicit).unwrap(),
         }
     }
     y
@@ -174,6 +181,30 @@ fn ssp_rk3_is_third_order() {
 fn leapfrog_is_second_order_on_a_non_separable_flow() {
     let o = order_on_linear(Method::Leapfrog);
     assert!((o - 2.0).abs() < 0.15, "order {o}");
+}
+
+#[test]
+fn explicit_leapfrog_is_second_order_on_a_separable_flow_and_first_on_a_non_separable_one() {
+    // Separable (a = 0): q' = p, p' = -q.
+    let mut f = Linear {
+        a: 0.0,
+        b: 1.0,
+        c: -1.0,
+    };
+    let y0 = Qp(1.0, 0.2);
+    let exact = f.exact(10.0, &y0);
+    let errs: Vec<f64> = [20, 40, 80, 160]
+        .iter()
+        .map(|&n| {
+            let y = integrate(&mut f, Method::ExplicitLeapfrog, &y0, 10.0, n);
+            (y.0 - exact.0).abs().max((y.1 - exact.1).abs())
+        })
+        .collect();
+    let o = measured_order(&errs);
+    assert!((o - 2.0).abs() < 0.15, "order {o}");
+    // The cross dependences (a != 0) make it first order, as documented.
+    let o = order_on_linear(Method::ExplicitLeapfrog);
+    assert!((o - 1.0).abs() < 0.15, "order {o}");
 }
 
 #[test]

@@ -438,6 +438,22 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         Ok(())
     }
 
+    /// The time step allowed by `control` after a right-hand-side evaluation that produced
+    /// `rates`: Courant with each particle's largest characteristic speed, and the acceleration
+    /// criterion with |dv/dt| estimated as |dS/dt| / (h Theta) (S_i = h Theta g_{i mu} v^mu,
+    /// eq. 26, differentiated at fixed h Theta and metric; Euclidean norm of the coordinate
+    /// components).
+    pub fn timestep(&self, rates: &State, control: &grsph_integrate::TimestepControl) -> f64 {
+        let d = &self.derived;
+        let acc: Vec<f64> = (0..self.len())
+            .map(|a| {
+                let s2: f64 = (0..3).map(|k| rates.s_dn[k][a] * rates.s_dn[k][a]).sum();
+                s2.sqrt() / (d.enthalpy[a] * d.theta[a])
+            })
+            .collect();
+        control.dt(&d.h, &d.v_char, &acc)
+    }
+
     /// The pair interaction of a with neighbour b: eqs. (30), (39) and (19), plus the
     /// dissipation compiled in by `Dm` (docs/equations.md, section 3.5).
     #[inline]
