@@ -11,7 +11,7 @@
 //! - Results do not depend on the number of threads: every list is sorted by index, and the
 //!   order of work never reaches the output.
 
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use kiddo::{ImmutableKdTree, QueryScratch, SquaredEuclidean};
 use rayon::prelude::*;
 
 mod domain;
@@ -166,10 +166,20 @@ pub struct Search<const D: usize> {
     max_radius: f64,
 }
 
-/// Reusable scratch space for queries (avoids allocation per query).
-#[derive(Default)]
-pub struct Scratch {
+/// Reusable scratch space for queries (avoids allocation per query): our hit buffer and
+/// kiddo's traversal stack.
+pub struct Scratch<const D: usize> {
     hits: Vec<u32>,
+    stack: QueryScratch<kiddo::stem_strategy::Eytzinger, f64, D>,
+}
+
+impl<const D: usize> Default for Scratch<D> {
+    fn default() -> Self {
+        Self {
+            hits: Vec::new(),
+            stack: QueryScratch::new(),
+        }
+    }
 }
 
 impl<const D: usize> Search<D> {
@@ -261,7 +271,7 @@ impl<const D: usize> Search<D> {
         points: &[[f64; D]],
         q: &[f64; D],
         radius: f64,
-        scratch: &mut Scratch,
+        scratch: &mut Scratch<D>,
         out: &mut Vec<u32>,
     ) {
         debug_assert!(radius <= self.max_radius * (1.0 + 1e-12));
@@ -274,6 +284,7 @@ impl<const D: usize> Search<D> {
             .query(q)
             .within::<SquaredEuclidean<f64>>(r2)
             .unsorted()
+            .with_scratch(&mut scratch.stack)
             .visit(|r| hits.push(r.item));
         let rr = radius * radius;
         for &item in hits.iter() {

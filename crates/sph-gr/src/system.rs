@@ -231,7 +231,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         &self,
         search: &Search<D>,
         a: usize,
-        scratch: &mut Scratch,
+        scratch: &mut Scratch<D>,
         cand: &mut Vec<u32>,
         dist: &mut Vec<f64>,
     ) -> Result<HSolution, DensityFail> {
