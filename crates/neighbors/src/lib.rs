@@ -166,17 +166,14 @@ pub struct Search<const D: usize> {
     max_radius: f64,
 }
 
-/// Reusable scratch space for queries (avoids allocation per query): our hit buffer and
-/// kiddo's traversal stack.
+/// Reusable scratch space for queries (avoids allocation per query): kiddo's traversal stack.
 pub struct Scratch<const D: usize> {
-    hits: Vec<u32>,
     stack: QueryScratch<kiddo::stem_strategy::Eytzinger, f64, D>,
 }
 
 impl<const D: usize> Default for Scratch<D> {
     fn default() -> Self {
         Self {
-            hits: Vec::new(),
             stack: QueryScratch::new(),
         }
     }
@@ -265,7 +262,9 @@ impl<const D: usize> Search<D> {
     }
 
     /// Appends to `out` the original indices of all points with minimum-image distance from `q`
-    /// strictly below `radius` (which must not exceed `max_radius`), unsorted.
+    /// strictly below `radius` (which must not exceed `max_radius`), in the tree's visiting
+    /// order (deterministic for a given tree). `points` is unused and kept for the API's
+    /// symmetry with the tree's construction.
     pub fn within(
         &self,
         points: &[[f64; D]],
@@ -275,26 +274,21 @@ impl<const D: usize> Search<D> {
         out: &mut Vec<u32>,
     ) {
         debug_assert!(radius <= self.max_radius * (1.0 + 1e-12));
-        scratch.hits.clear();
-        // Query slightly wider and decide membership with our own min-image distance, so that the
-        // strict inequality is applied consistently in one place.
-        let r2 = (radius * (1.0 + 1e-9)).powi(2);
-        let hits = &mut scratch.hits;
+        let _ = points;
+        let rr = radius * radius;
+        // kiddo reports the squared distance to the stored point, which for an image is the
+        // minimum-image distance; membership is decided here with a strict inequality.
+        let origin = &self.origin;
         self.tree
             .query(q)
-            .within::<SquaredEuclidean<f64>>(r2)
+            .within::<SquaredEuclidean<f64>>(rr)
             .unsorted()
             .with_scratch(&mut scratch.stack)
-            .visit(|r| hits.push(r.item));
-        let rr = radius * radius;
-        for &item in hits.iter() {
-            let b = self.origin[item as usize];
-            let d = self.domain.separation(q, &points[b as usize]);
-            let d2: f64 = d.iter().map(|c| c * c).sum();
-            if d2 < rr {
-                out.push(b);
-            }
-        }
+            .visit(|r| {
+                if r.distance < rr {
+                    out.push(origin[r.item as usize]);
+                }
+            });
     }
 }
 
