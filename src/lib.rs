@@ -5,6 +5,7 @@
 //! This facade re-exports the workspace's crates; each can also be used on its own.
 //! Conventions: signature (-, +, +, +), G = c = 1; see `docs/conventions.md`.
 
+pub use grsph_exact as exact;
 pub use grsph_integrate as integrate;
 pub use grsph_kernel as kernel;
 pub use grsph_metric as metric;

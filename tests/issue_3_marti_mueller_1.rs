@@ -144,6 +144,40 @@ fn run(integrator: Integrator, t_end: f64) {
          energy drift {drift_e:e}, max shell density {shell:.3} (exact 5.07), cold-limit recoveries {}",
         d.cold_limit_count
     );
+    // L1 errors against the exact solution (Marti & Mueller 1994) over the particles in [0.1, 1]
+    // (the open left edge at -0.2 disturbs x < 0.09 by t = 0.4),
+    // for information: thresholds belong to the validation suite.
+    let exact = grsph::exact::riemann::solve(
+        gamma,
+        grsph::exact::riemann::State {
+            rho: n_l,
+            p: p_l,
+            v: 0.0,
+        },
+        grsph::exact::riemann::State {
+            rho: n_r,
+            p: p_r,
+            v: 0.0,
+        },
+    )
+    .unwrap();
+    let (mut l1n, mut l1v, mut l1p, mut count) = (0.0, 0.0, 0.0, 0.0);
+    for a in 0..n {
+        let x = st.x[0][a];
+        if (0.1..=1.0).contains(&x) {
+            let ex = exact.sample((x - 0.5) / t_end);
+            l1n += (d.n[a] - ex.rho).abs();
+            l1v += (d.v_up[0][a] - ex.v).abs();
+            l1p += (d.p[a] - ex.p).abs();
+            count += 1.0;
+        }
+    }
+    eprintln!(
+        "  L1 errors in [0.1, 1]: n {:.4}, v {:.4}, P {:.4}",
+        l1n / count,
+        l1v / count,
+        l1p / count
+    );
     // Round-off per step ~ n eps, accumulated over the steps at random: far below 1e-11.
     assert!(
         drift_s < 1e-11 && drift_e < 1e-11,
