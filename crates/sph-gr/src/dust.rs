@@ -26,6 +26,13 @@ impl<M: Metric> Geodesics<M> {
     pub fn rhs(&self, t: f64, state: &State, out: &mut State) -> Result<(), SphError> {
         let n = state.len();
         out.resize(n);
+        crate::passes::bump(|c| c.geodesic += 1);
+        if !M::IS_FLAT {
+            crate::passes::bump(|c| c.gravity += 1);
+        }
+        if !M::IS_STATIC {
+            crate::passes::bump(|c| c.dtg += 1);
+        }
         let rates: Vec<Result<Rates, SphError>> = (0..n)
             .into_par_iter()
             .map(|a| {

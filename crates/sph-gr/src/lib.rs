@@ -21,6 +21,7 @@ pub mod con2prim;
 mod dust;
 pub mod eos;
 mod params;
+pub mod passes;
 mod state;
 mod system;
 

@@ -103,6 +103,8 @@ pub struct Derived {
     pub p_guess: Vec<f64>,
     /// Particles recovered in the cold limit in the last evaluation (see con2prim).
     pub cold_limit_count: usize,
+    /// con2prim iterations summed over particles in the last evaluation.
+    pub con2prim_iterations: u64,
 }
 
 impl Derived {
@@ -129,6 +131,7 @@ impl Derived {
             dn_dt,
             p_guess,
             cold_limit_count: _,
+            con2prim_iterations: _,
         } = self;
         for a in [
             h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, dn_dt,

@@ -157,6 +157,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             self.domain.wrap(&mut p);
             self.points.push(p);
         }
+        crate::passes::bump(|c| c.density += 1);
         let support = K::SUPPORT;
         let h_max = self.derived.h.iter().fold(0.0f64, |m, &h| m.max(h));
         let mut radius = support * 2.0 * h_max;
@@ -326,6 +327,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     pub fn primitives(&mut self, t: f64, state: &State, out: &mut State) -> Result<(), SphError> {
         let n = self.len();
         out.resize(n);
+        if !M::IS_FLAT {
+            crate::passes::bump(|c| c.gravity += 1);
+        }
+        if !M::IS_STATIC {
+            crate::passes::bump(|c| c.dtg += 1);
+        }
         let params = self.params.con2prim;
         let results: Vec<Result<PrimOut, SphError>> = (0..n)
             .into_par_iter()
@@ -409,6 +416,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             .collect();
         let d = &mut self.derived;
         d.cold_limit_count = 0;
+        d.con2prim_iterations = 0;
         for (a, r) in results.into_iter().enumerate() {
             let o = r?;
             d.n[a] = o.prim.n;
@@ -423,6 +431,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             d.lorentz[a] = o.prim.lorentz;
             d.v_char[a] = o.v_char;
             d.cold_limit_count += usize::from(o.prim.cold_limit);
+            d.con2prim_iterations += u64::from(o.prim.iterations);
             for k in 0..3 {
                 d.v_up[k][a] = o.prim.v_up[k];
                 d.vel_up[k][a] = o.prim.vel_up[k];
@@ -527,6 +536,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The pair loop in one-sided form: each particle sums over its own neighbours and writes
     /// only its own rates (parallel, no locks, the same for any thread count).
     pub fn pair_forces(&mut self, state: &State, out: &mut State) {
+        count_pair_loop::<Dm>();
         let n = self.len();
         let sums: Vec<([f64; 3], f64, f64)> = (0..n)
             .into_par_iter()
@@ -557,6 +567,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The same sums as [`Sph::pair_forces`] in symmetric form: each unordered pair is computed
     /// once and applied to both particles (serial; for testing the one-sided form).
     pub fn pair_forces_symmetric(&mut self, state: &State, out: &mut State) {
+        count_pair_loop::<Dm>();
         let n = self.len();
         let mut dn = vec![0.0; n];
         for a in 0..n {
@@ -609,6 +620,18 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> grsph_i
     fn eval(&mut self, t: f64, y: &State, dydt: &mut State) -> Result<(), SphError> {
         self.rhs(t, y, dydt)
     }
+}
+
+fn count_pair_loop<Dm: DissipationModel>() {
+    crate::passes::bump(|c| {
+        c.pair_loop += 1;
+        if Dm::VISCOSITY {
+            c.viscosity += 1;
+        }
+        if Dm::CONDUCTIVITY {
+            c.conductivity += 1;
+        }
+    });
 }
 
 /// One particle's converged h-N iteration.

@@ -1,0 +1,687 @@
+//! Scene files: a TOML description of one simulation (spacetime, domain, equation of state,
+//! kernel, initial particles, effects, integrator, output). Every key is documented in
+//! `docs/scenes.md`; unknown keys are rejected, and [`Scene::validate`] checks every value
+//! against its physical range, naming the key and the value.
+
+use serde::Deserialize;
+
+/// A whole scene.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Short name (used for the default output folder).
+    pub name: String,
+    /// Free text shown by `grsph scenes`.
+    #[serde(default)]
+    pub description: String,
+    /// Number of spatial dimensions: 1, 2 or 3.
+    pub dimension: usize,
+    /// Simulation end time (G = c = 1 units).
+    pub end_time: f64,
+    /// Random seed for generators that perturb positions.
+    #[serde(default)]
+    pub seed: u64,
+    /// The background spacetime.
+    pub spacetime: SpacetimeSpec,
+    /// The simulation box.
+    #[serde(default)]
+    pub domain: DomainSpec,
+    /// Equation of state.
+    pub eos: EosSpec,
+    /// Smoothing kernel.
+    #[serde(default)]
+    pub kernel: KernelSpec,
+    /// Initial conditions.
+    pub particles: ParticlesSpec,
+    /// Optional physics.
+    #[serde(default)]
+    pub effects: EffectsSpec,
+    /// Time integration.
+    #[serde(default)]
+    pub integrator: IntegratorSpec,
+    /// Output cadence.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// The background spacetime and its parameters.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SpacetimeSpec {
+    /// Flat spacetime, Cartesian coordinates.
+    Minkowski,
+    /// Schwarzschild in isotropic Cartesian coordinates.
+    SchwarzschildIsotropic {
+        /// Black-hole mass M.
+        mass: f64,
+    },
+    /// Kerr in Cartesian Kerr-Schild coordinates.
+    KerrSchild {
+        /// Black-hole mass M.
+        mass: f64,
+        /// Spin a = J / M (|a| < M).
+        spin: f64,
+    },
+    /// Kerr in Cartesian Boyer-Lindquist coordinates.
+    KerrBoyerLindquist {
+        /// Black-hole mass M.
+        mass: f64,
+        /// Spin a = J / M (|a| < M).
+        spin: f64,
+    },
+    /// Flat FLRW with a(t) = (t / t0)^exponent.
+    Flrw {
+        /// Time at which a = 1.
+        t0: f64,
+        /// Power-law exponent.
+        exponent: f64,
+    },
+}
+
+impl SpacetimeSpec {
+    /// The scene key name of the spacetime.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SpacetimeSpec::Minkowski => "minkowski",
+            SpacetimeSpec::SchwarzschildIsotropic { .. } => "schwarzschild_isotropic",
+            SpacetimeSpec::KerrSchild { .. } => "kerr_schild",
+            SpacetimeSpec::KerrBoyerLindquist { .. } => "kerr_boyer_lindquist",
+            SpacetimeSpec::Flrw { .. } => "flrw",
+        }
+    }
+}
+
+/// The box: corners and periodicity per axis (only the first `dimension` entries are used).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSpec {
+    /// Lower corner.
+    #[serde(default)]
+    pub lo: Vec<f64>,
+    /// Upper corner.
+    #[serde(default)]
+    pub hi: Vec<f64>,
+    /// Periodic axes.
+    #[serde(default)]
+    pub periodic: Vec<bool>,
+}
+
+impl Default for DomainSpec {
+    fn default() -> Self {
+        Self {
+            lo: Vec::new(),
+            hi: Vec::new(),
+            periodic: Vec::new(),
+        }
+    }
+}
+
+/// Equation of state.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EosSpec {
+    /// P = (Gamma - 1) n u.
+    IdealGas {
+        /// Adiabatic exponent in (1, 2].
+        gamma: f64,
+    },
+    /// P = K n^Gamma.
+    Polytrope {
+        /// Polytropic constant.
+        k: f64,
+        /// Exponent in (1, 2].
+        gamma: f64,
+    },
+    /// Pressureless test particles on geodesics (no neighbour search, no pair loop).
+    Dust,
+}
+
+/// The smoothing kernel and the neighbour-number parameter eta of h = eta (nu / N)^(1/D).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct KernelSpec {
+    /// Kernel name.
+    #[serde(default = "default_kernel")]
+    pub kind: KernelKind,
+    /// eta; if absent, the kernel's usual value for D.
+    pub eta: Option<f64>,
+}
+
+fn default_kernel() -> KernelKind {
+    KernelKind::M4
+}
+
+impl Default for KernelSpec {
+    fn default() -> Self {
+        Self {
+            kind: KernelKind::M4,
+            eta: None,
+        }
+    }
+}
+
+/// Kernels selectable from a scene.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+pub enum KernelKind {
+    /// Cubic B-spline, support 2h.
+    M4,
+    /// Quintic B-spline, support 3h.
+    M6,
+}
+
+impl KernelKind {
+    /// The usual eta: 1.2 for M4 (about 5, 30 and 58 neighbours in 1, 2, 3D) and 1.0 for M6
+    /// (6, 28 and 113 neighbours).
+    pub fn default_eta(self, _d: usize) -> f64 {
+        match self {
+            KernelKind::M4 => 1.2,
+            KernelKind::M6 => 1.0,
+        }
+    }
+}
+
+/// A fluid state in a generator: rest-frame density, pressure and Eulerian velocity.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FluidState {
+    /// Rest-frame baryon number density n > 0.
+    pub n: f64,
+    /// Pressure P > 0 (for dust: ignored).
+    pub p: f64,
+    /// Velocity (vx, vy, vz), |v| < 1.
+    #[serde(default)]
+    pub v: [f64; 3],
+}
+
+/// Initial-condition generators.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ParticlesSpec {
+    /// A planar Riemann problem along x with equal baryon number per particle.
+    Riemann {
+        /// Interface position.
+        interface: f64,
+        /// Number of particles left of the interface (the right count follows from equal nu).
+        count_left: usize,
+        /// Left state.
+        left: FluidState,
+        /// Right state.
+        right: FluidState,
+    },
+    /// A uniform state on a lattice filling the domain.
+    Uniform {
+        /// "cubic" or "hexagonal" (close-packed rows offset by half a spacing).
+        lattice: Lattice,
+        /// Lattice spacing.
+        spacing: f64,
+        /// The state.
+        state: FluidState,
+        /// Random displacement amplitude in units of the spacing (0 = none).
+        #[serde(default)]
+        perturbation: f64,
+    },
+    /// A hot sphere (disc, slab) in a cold uniform medium on a cubic lattice.
+    Blast {
+        /// Lattice spacing.
+        spacing: f64,
+        /// Ambient state.
+        ambient: FluidState,
+        /// Pressure inside the hot region.
+        p_blast: f64,
+        /// Radius of the hot region.
+        radius: f64,
+        /// Its centre.
+        center: [f64; 3],
+    },
+    /// Test particles with given positions and covariant 4-velocity components U_i, and
+    /// helper-built equatorial orbits.
+    Geodesics {
+        /// Explicit particles.
+        #[serde(default)]
+        list: Vec<GeodesicSpec>,
+        /// Equatorial orbits.
+        #[serde(default)]
+        orbits: Vec<OrbitSpec>,
+    },
+    /// Continue from a snapshot or checkpoint.
+    FromSnapshot {
+        /// Path to the HDF5 file.
+        path: String,
+    },
+}
+
+/// Lattice type of the uniform generator.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Lattice {
+    /// Simple cubic.
+    Cubic,
+    /// Hexagonal close-packed rows (every other row offset by half a spacing).
+    Hexagonal,
+}
+
+/// One explicit geodesic particle.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GeodesicSpec {
+    /// Position.
+    pub x: [f64; 3],
+    /// Covariant spatial 4-velocity U_i (= S_i for dust).
+    pub u: [f64; 3],
+}
+
+/// An equatorial orbit around the black hole, started on the +x axis.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OrbitSpec {
+    /// Boyer-Lindquist (areal) radius of the starting point.
+    pub radius: f64,
+    /// "prograde" or "retrograde".
+    #[serde(default = "default_sense")]
+    pub sense: Sense,
+    /// Angular velocity in units of the circular orbit's: 1 is circular, < 1 starts at
+    /// apoastron of an eccentric orbit.
+    #[serde(default = "one")]
+    pub omega_factor: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn default_sense() -> Sense {
+    Sense::Prograde
+}
+
+/// Orbit sense relative to the hole's spin.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Sense {
+    /// Co-rotating.
+    Prograde,
+    /// Counter-rotating.
+    Retrograde,
+}
+
+/// Optional physics, decided once per run.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSpec {
+    /// Artificial viscosity.
+    #[serde(default = "yes")]
+    pub viscosity: bool,
+    /// Artificial conductivity (needs viscosity).
+    #[serde(default = "yes")]
+    pub conductivity: bool,
+    /// grad-h terms (Omega of eq. 18).
+    #[serde(default = "yes")]
+    pub grad_h: bool,
+    /// Time-dependent viscosity parameter (Morris & Monaghan 1997).
+    #[serde(default = "yes")]
+    pub switch: bool,
+    /// Minimum viscosity parameter.
+    #[serde(default = "alpha_min")]
+    pub alpha_min: f64,
+    /// Maximum (and initial) viscosity parameter.
+    #[serde(default = "one")]
+    pub alpha_max: f64,
+    /// Decay coefficient of the switch.
+    #[serde(default = "decay")]
+    pub decay: f64,
+    /// Conductivity coefficient.
+    #[serde(default = "one")]
+    pub alpha_u: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+fn alpha_min() -> f64 {
+    0.1
+}
+fn decay() -> f64 {
+    0.2
+}
+
+impl Default for EffectsSpec {
+    fn default() -> Self {
+        Self {
+            viscosity: true,
+            conductivity: true,
+            grad_h: true,
+            switch: true,
+            alpha_min: 0.1,
+            alpha_max: 1.0,
+            decay: 0.2,
+            alpha_u: 1.0,
+        }
+    }
+}
+
+/// Time integration.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSpec {
+    /// Method.
+    #[serde(default = "rk3")]
+    pub kind: IntegratorKind,
+    /// Courant number.
+    #[serde(default = "courant")]
+    pub courant: f64,
+    /// Acceleration-criterion coefficient (0 disables it).
+    #[serde(default = "courant")]
+    pub accel: f64,
+    /// Largest time step.
+    #[serde(default = "max_dt")]
+    pub max_dt: f64,
+    /// Fixed time step (overrides the adaptive control).
+    pub fixed_dt: Option<f64>,
+}
+
+fn rk3() -> IntegratorKind {
+    IntegratorKind::SspRk3
+}
+fn courant() -> f64 {
+    0.3
+}
+fn max_dt() -> f64 {
+    0.1
+}
+
+impl Default for IntegratorSpec {
+    fn default() -> Self {
+        Self {
+            kind: IntegratorKind::SspRk3,
+            courant: 0.3,
+            accel: 0.3,
+            max_dt: 0.1,
+            fixed_dt: None,
+        }
+    }
+}
+
+/// Integrators selectable from a scene.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorKind {
+    /// SSP-RK2.
+    SspRk2,
+    /// SSP-RK3.
+    SspRk3,
+    /// Kick-drift-kick leapfrog (explicit kicks).
+    Leapfrog,
+}
+
+/// Output cadence.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Simulation time between snapshots (the first at t = 0, the last at end_time).
+    #[serde(default = "every")]
+    pub every: f64,
+}
+
+fn every() -> f64 {
+    f64::INFINITY
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            every: f64::INFINITY,
+        }
+    }
+}
+
+/// A scene that could not be read or is invalid: names the file, the key and the value.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Read {
+        /// The file.
+        file: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// TOML syntax, an unknown key or a wrong type (the parser's message names the key and
+    /// its line).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// A value outside its physical range.
+    #[error("{file}: {key} = {value} is invalid: {requirement}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// The dotted key.
+        key: String,
+        /// The value as written.
+        value: String,
+        /// What it must satisfy.
+        requirement: String,
+    },
+}
+
+impl Scene {
+    /// Parses and validates scene text; `file` names it in errors.
+    pub fn from_toml(text: &str, file: &str) -> Result<Self, SceneError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
+            file: file.to_owned(),
+            message: e.to_string().trim_end().to_owned(),
+        })?;
+        scene.validate(file)?;
+        Ok(scene)
+    }
+
+    /// Reads, parses and validates a scene file.
+    pub fn from_file(path: &std::path::Path) -> Result<(Self, String), SceneError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        Ok((Self::from_toml(&text, &file)?, text))
+    }
+
+    /// Checks every value against its physical range.
+    pub fn validate(&self, file: &str) -> Result<(), SceneError> {
+        let bad = |key: &str, value: String, requirement: &str| SceneError::Invalid {
+            file: file.to_owned(),
+            key: key.to_owned(),
+            value,
+            requirement: requirement.to_owned(),
+        };
+        let pos = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(key, v.to_string(), "must be finite and > 0"))
+            }
+        };
+        if !(1..=3).contains(&self.dimension) {
+            return Err(bad("dimension", self.dimension.to_string(), "must be 1, 2 or 3"));
+        }
+        pos("end_time", self.end_time)?;
+        match self.spacetime {
+            SpacetimeSpec::Minkowski => {}
+            SpacetimeSpec::SchwarzschildIsotropic { mass } => pos("spacetime.mass", mass)?,
+            SpacetimeSpec::KerrSchild { mass, spin } | SpacetimeSpec::KerrBoyerLindquist { mass, spin } => {
+                pos("spacetime.mass", mass)?;
+                if !(spin.is_finite() && spin.abs() < mass) {
+                    return Err(bad("spacetime.spin", spin.to_string(), "must satisfy |spin| < mass"));
+                }
+            }
+            SpacetimeSpec::Flrw { t0, exponent } => {
+                pos("spacetime.t0", t0)?;
+                if !exponent.is_finite() {
+                    return Err(bad("spacetime.exponent", exponent.to_string(), "must be finite"));
+                }
+            }
+        }
+        let curved = !matches!(self.spacetime, SpacetimeSpec::Minkowski | SpacetimeSpec::Flrw { .. });
+        if curved && self.dimension != 3 {
+            return Err(bad(
+                "dimension",
+                self.dimension.to_string(),
+                "black-hole spacetimes need dimension = 3",
+            ));
+        }
+        let d = self.dimension;
+        let dom = &self.domain;
+        for (key, len) in [("domain.lo", dom.lo.len()), ("domain.hi", dom.hi.len()), ("domain.periodic", dom.periodic.len())] {
+            if len != 0 && len != d {
+                return Err(bad(key, format!("{len} entries"), "must have one entry per dimension (or be absent)"));
+            }
+        }
+        if dom.periodic.iter().any(|&p| p) {
+            if dom.lo.len() != d || dom.hi.len() != d {
+                return Err(bad("domain.periodic", format!("{:?}", dom.periodic), "periodic axes need domain.lo and domain.hi"));
+            }
+        }
+        if dom.lo.len() == d && dom.hi.len() == d {
+            for k in 0..d {
+                if !(dom.lo[k].is_finite() && dom.hi[k].is_finite() && dom.hi[k] > dom.lo[k]) {
+                    return Err(bad(&format!("domain.hi[{k}]"), dom.hi[k].to_string(), "must be finite and above domain.lo"));
+                }
+            }
+        }
+        match self.eos {
+            EosSpec::IdealGas { gamma } => check_gamma(&bad, "eos.gamma", gamma)?,
+            EosSpec::Polytrope { k, gamma } => {
+                pos("eos.k", k)?;
+                check_gamma(&bad, "eos.gamma", gamma)?;
+                if self.dimension != 3 {
+                    return Err(bad("eos.kind", "polytrope".into(), "the polytropic EOS needs dimension = 3"));
+                }
+            }
+            EosSpec::Dust => {}
+        }
+        if let Some(eta) = self.kernel.eta {
+            pos("kernel.eta", eta)?;
+        }
+        let dust = matches!(self.eos, EosSpec::Dust);
+        let state = |key: &str, s: &FluidState| -> Result<(), SceneError> {
+            pos(&format!("{key}.n"), s.n)?;
+            if !dust {
+                pos(&format!("{key}.p"), s.p)?;
+            }
+            let v2: f64 = s.v.iter().map(|c| c * c).sum();
+            if !(v2.is_finite() && v2 < 1.0) {
+                return Err(bad(&format!("{key}.v"), format!("{:?}", s.v), "|v| must be below 1"));
+            }
+            Ok(())
+        };
+        match &self.particles {
+            ParticlesSpec::Riemann { interface, count_left, left, right } => {
+                if dust {
+                    return Err(bad("particles.kind", "riemann".into(), "a Riemann problem needs a fluid EOS, not dust"));
+                }
+                if !interface.is_finite() {
+                    return Err(bad("particles.interface", interface.to_string(), "must be finite"));
+                }
+                if *count_left == 0 {
+                    return Err(bad("particles.count_left", "0".into(), "the particle set must not be empty"));
+                }
+                if dom.lo.is_empty() || dom.hi.is_empty() {
+                    return Err(bad("domain", "absent".into(), "a Riemann problem needs domain.lo and domain.hi"));
+                }
+                if !(dom.lo[0] < *interface && *interface < dom.hi[0]) {
+                    return Err(bad("particles.interface", interface.to_string(), "must lie inside the domain along x"));
+                }
+                state("particles.left", left)?;
+                state("particles.right", right)?;
+            }
+            ParticlesSpec::Uniform { spacing, state: s, perturbation, .. } => {
+                pos("particles.spacing", *spacing)?;
+                state("particles.state", s)?;
+                if !(perturbation.is_finite() && (0.0..0.5).contains(perturbation)) {
+                    return Err(bad("particles.perturbation", perturbation.to_string(), "must be in [0, 0.5)"));
+                }
+                if dom.lo.len() != d || dom.hi.len() != d {
+                    return Err(bad("domain", "absent".into(), "a lattice needs domain.lo and domain.hi"));
+                }
+                for k in 0..d {
+                    if dom.hi[k] - dom.lo[k] < *spacing {
+                        return Err(bad("particles.spacing", spacing.to_string(), "the domain holds no lattice point (empty particle set)"));
+                    }
+                }
+            }
+            ParticlesSpec::Blast { spacing, ambient, p_blast, radius, .. } => {
+                pos("particles.spacing", *spacing)?;
+                state("particles.ambient", ambient)?;
+                pos("particles.p_blast", *p_blast)?;
+                pos("particles.radius", *radius)?;
+                if dom.lo.len() != d || dom.hi.len() != d {
+                    return Err(bad("domain", "absent".into(), "a lattice needs domain.lo and domain.hi"));
+                }
+            }
+            ParticlesSpec::Geodesics { list, orbits } => {
+                if !dust {
+                    return Err(bad("particles.kind", "geodesics".into(), "test particles need eos.kind = \"dust\""));
+                }
+                if list.is_empty() && orbits.is_empty() {
+                    return Err(bad("particles.list", "[]".into(), "the particle set must not be empty"));
+                }
+                for (i, o) in orbits.iter().enumerate() {
+                    pos(&format!("particles.orbits[{i}].radius"), o.radius)?;
+                    pos(&format!("particles.orbits[{i}].omega_factor"), o.omega_factor)?;
+                    if !curved {
+                        return Err(bad("particles.orbits", format!("{} entries", orbits.len()), "orbits need a black-hole spacetime"));
+                    }
+                }
+                for (i, g) in list.iter().enumerate() {
+                    if !g.x.iter().chain(g.u.iter()).all(|c| c.is_finite()) {
+                        return Err(bad(&format!("particles.list[{i}]"), format!("x = {:?}, u = {:?}", g.x, g.u), "must be finite"));
+                    }
+                }
+            }
+            ParticlesSpec::FromSnapshot { path } => {
+                if path.is_empty() {
+                    return Err(bad("particles.path", "\"\"".into(), "must name a snapshot file"));
+                }
+            }
+        }
+        if dust && !matches!(self.particles, ParticlesSpec::Geodesics { .. } | ParticlesSpec::FromSnapshot { .. }) {
+            return Err(bad("eos.kind", "dust".into(), "dust needs particles.kind = \"geodesics\""));
+        }
+        let e = &self.effects;
+        if e.conductivity && !e.viscosity {
+            return Err(bad("effects.conductivity", "true".into(), "conductivity without viscosity is not supported"));
+        }
+        if !(e.alpha_min.is_finite() && e.alpha_min >= 0.0 && e.alpha_max.is_finite() && e.alpha_max >= e.alpha_min) {
+            return Err(bad("effects.alpha_max", e.alpha_max.to_string(), "need 0 <= alpha_min <= alpha_max"));
+        }
+        if !(e.decay.is_finite() && e.decay >= 0.0) {
+            return Err(bad("effects.decay", e.decay.to_string(), "must be finite and >= 0"));
+        }
+        if !(e.alpha_u.is_finite() && e.alpha_u >= 0.0) {
+            return Err(bad("effects.alpha_u", e.alpha_u.to_string(), "must be finite and >= 0"));
+        }
+        let it = &self.integrator;
+        pos("integrator.courant", it.courant)?;
+        pos("integrator.max_dt", it.max_dt)?;
+        if !(it.accel.is_finite() && it.accel >= 0.0) {
+            return Err(bad("integrator.accel", it.accel.to_string(), "must be finite and >= 0"));
+        }
+        if let Some(dt) = it.fixed_dt {
+            pos("integrator.fixed_dt", dt)?;
+        }
+        if !(self.output.every > 0.0) {
+            return Err(bad("output.every", self.output.every.to_string(), "must be > 0"));
+        }
+        Ok(())
+    }
+}
+
+fn check_gamma(bad: &impl Fn(&str, String, &str) -> SceneError, key: &str, gamma: f64) -> Result<(), SceneError> {
+    if gamma > 1.0 && gamma <= 2.0 {
+        Ok(())
+    } else {
+        Err(bad(key, gamma.to_string(), "must lie in (1, 2]"))
+    }
+}

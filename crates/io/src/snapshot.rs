@@ -1,0 +1,240 @@
+//! HDF5 snapshots and checkpoints (layout in `docs/scenes.md`, section "Snapshots").
+//!
+//! One dataset per field at the root of the file, particle index first: `x`, `v`, `s` are
+//! n x 3, the others length n; attributes describe the run. A checkpoint is a snapshot that
+//! also carries the solver's starting guesses (`h_guess`, `p_guess`), so a restart repeats the
+//! interrupted run bit for bit. Files are written to `<name>.tmp` and renamed, so a crash never
+//! leaves a half-written snapshot under the final name.
+
+use hdf5_pure::{AttrValue, File, FileBuilder};
+use std::path::Path;
+
+/// Everything a snapshot holds.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Snapshot {
+    /// Simulation time.
+    pub time: f64,
+    /// Step number.
+    pub step: u64,
+    /// Spatial dimension of the run.
+    pub dimension: u64,
+    /// The scene file's text.
+    pub scene: String,
+    /// The spacetime's name.
+    pub spacetime: String,
+    /// The active passes, comma-separated.
+    pub passes: String,
+    /// Particle ids.
+    pub id: Vec<u64>,
+    /// Positions x^i (n x 3, row-major).
+    pub x: Vec<[f64; 3]>,
+    /// Coordinate velocities v^i.
+    pub v: Vec<[f64; 3]>,
+    /// Canonical momenta S_i.
+    pub s: Vec<[f64; 3]>,
+    /// Baryon numbers nu.
+    pub nu: Vec<f64>,
+    /// Computing-frame densities N.
+    pub n_comp: Vec<f64>,
+    /// Rest-frame densities n.
+    pub n: Vec<f64>,
+    /// Specific internal energies u.
+    pub u: Vec<f64>,
+    /// Pressures P.
+    pub p: Vec<f64>,
+    /// Smoothing lengths h.
+    pub h: Vec<f64>,
+    /// Canonical energies e.
+    pub e: Vec<f64>,
+    /// Generalised Lorentz factors Theta.
+    pub theta: Vec<f64>,
+    /// Viscosity parameters.
+    pub alpha_av: Vec<f64>,
+    /// Checkpoint only: the h-iteration's starting guesses.
+    pub h_guess: Option<Vec<f64>>,
+    /// Checkpoint only: con2prim's starting pressures.
+    pub p_guess: Option<Vec<f64>>,
+}
+
+/// Units written into every snapshot.
+pub const UNITS: &str = "G = c = 1; lengths and times in units of the black-hole mass M where there is one; energies per baryon in m0 c^2";
+
+/// Snapshot I/O errors, naming the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum SnapshotError {
+    /// The file could not be written.
+    #[error("{file}: cannot write snapshot: {message}")]
+    Write {
+        /// The file.
+        file: String,
+        /// Why.
+        message: String,
+    },
+    /// The file is not a readable HDF5 snapshot (missing, truncated or corrupt).
+    #[error("{file}: not a readable HDF5 snapshot: {message}")]
+    Read {
+        /// The file.
+        file: String,
+        /// Why.
+        message: String,
+    },
+    /// A field is missing or has the wrong size or type.
+    #[error("{file}: field {field}: {message}")]
+    Field {
+        /// The file.
+        file: String,
+        /// The dataset or attribute.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn flat3(v: &[[f64; 3]]) -> Vec<f64> {
+    v.iter().flat_map(|r| r.iter().copied()).collect()
+}
+
+impl Snapshot {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.nu.len()
+    }
+
+    /// True if there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.nu.is_empty()
+    }
+
+    /// Writes the snapshot to `path` (via `path.tmp` and a rename).
+    pub fn write(&self, path: &Path) -> Result<(), SnapshotError> {
+        let file = path.display().to_string();
+        let werr = |message: String| SnapshotError::Write {
+            file: file.clone(),
+            message,
+        };
+        let n = self.len() as u64;
+        let mut b = FileBuilder::new();
+        b.set_attr("time", AttrValue::F64(self.time));
+        b.set_attr("step", AttrValue::U64(self.step));
+        b.set_attr("dimension", AttrValue::U64(self.dimension));
+        b.set_attr("n_particles", AttrValue::U64(n));
+        b.set_attr("scene", AttrValue::String(self.scene.clone()));
+        b.set_attr("spacetime", AttrValue::String(self.spacetime.clone()));
+        b.set_attr("passes", AttrValue::String(self.passes.clone()));
+        b.set_attr("code_version", AttrValue::String(format!("grsph {}", env!("CARGO_PKG_VERSION"))));
+        b.set_attr("units", AttrValue::String(UNITS.to_owned()));
+        b.set_attr("checkpoint", AttrValue::U64(u64::from(self.h_guess.is_some())));
+        b.create_dataset("id").with_u64_data(&self.id).with_shape(&[n]);
+        for (name, v) in [("x", &self.x), ("v", &self.v), ("s", &self.s)] {
+            b.create_dataset(name).with_f64_data(&flat3(v)).with_shape(&[n, 3]);
+        }
+        let scalars: [(&str, &Vec<f64>); 9] = [
+            ("nu", &self.nu),
+            ("n_comp", &self.n_comp),
+            ("n", &self.n),
+            ("u", &self.u),
+            ("p", &self.p),
+            ("h", &self.h),
+            ("e", &self.e),
+            ("theta", &self.theta),
+            ("alpha_av", &self.alpha_av),
+        ];
+        for (name, v) in scalars {
+            b.create_dataset(name).with_f64_data(v).with_shape(&[n]);
+        }
+        if let (Some(hg), Some(pg)) = (&self.h_guess, &self.p_guess) {
+            b.create_dataset("h_guess").with_f64_data(hg).with_shape(&[n]);
+            b.create_dataset("p_guess").with_f64_data(pg).with_shape(&[n]);
+        }
+        let bytes = b.finish().map_err(|e| werr(e.to_string()))?;
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        let tmp = std::path::PathBuf::from(tmp);
+        std::fs::write(&tmp, &bytes).map_err(|e| werr(e.to_string()))?;
+        std::fs::rename(&tmp, path).map_err(|e| werr(e.to_string()))?;
+        Ok(())
+    }
+
+    /// Reads and checks a snapshot: every field present with n (or n x 3) entries, finite.
+    pub fn read(path: &Path) -> Result<Self, SnapshotError> {
+        let file = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| SnapshotError::Read {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let h5 = File::from_bytes(bytes).map_err(|e| SnapshotError::Read {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        let ferr = |field: &str, message: String| SnapshotError::Field {
+            file: file.clone(),
+            field: field.to_owned(),
+            message,
+        };
+        let attrs = h5.root().attrs().map_err(|e| ferr("/", e.to_string()))?;
+        let num = |name: &str| -> Result<f64, SnapshotError> {
+            match attrs.get(name) {
+                Some(AttrValue::F64(v)) => Ok(*v),
+                Some(AttrValue::U64(v)) => Ok(*v as f64),
+                Some(AttrValue::I64(v)) => Ok(*v as f64),
+                Some(other) => Err(ferr(name, format!("has type {other:?}, expected a number"))),
+                None => Err(ferr(name, "attribute missing".into())),
+            }
+        };
+        let text = |name: &str| -> Result<String, SnapshotError> {
+            match attrs.get(name) {
+                Some(AttrValue::String(s)) | Some(AttrValue::AsciiString(s)) => Ok(s.clone()),
+                Some(other) => Err(ferr(name, format!("has type {other:?}, expected a string"))),
+                None => Err(ferr(name, "attribute missing".into())),
+            }
+        };
+        let n = num("n_particles")? as usize;
+        let read_f64 = |name: &str, len: usize| -> Result<Vec<f64>, SnapshotError> {
+            let ds = h5.dataset(name).map_err(|e| ferr(name, format!("dataset missing or unreadable: {e}")))?;
+            let v = ds.read_f64().map_err(|e| ferr(name, format!("cannot read: {e}")))?;
+            if v.len() != len {
+                return Err(ferr(name, format!("has {} values, expected {len}", v.len())));
+            }
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(ferr(name, format!("value {} at index {i} is not finite", v[i])));
+            }
+            Ok(v)
+        };
+        let rows = |name: &str| -> Result<Vec<[f64; 3]>, SnapshotError> {
+            let v = read_f64(name, 3 * n)?;
+            Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+        };
+        let ids = h5
+            .dataset("id")
+            .map_err(|e| ferr("id", format!("dataset missing or unreadable: {e}")))?
+            .read_u64()
+            .map_err(|e| ferr("id", format!("cannot read: {e}")))?;
+        if ids.len() != n {
+            return Err(ferr("id", format!("has {} values, expected {n}", ids.len())));
+        }
+        let checkpoint = num("checkpoint")? != 0.0;
+        Ok(Snapshot {
+            time: num("time")?,
+            step: num("step")? as u64,
+            dimension: num("dimension")? as u64,
+            scene: text("scene")?,
+            spacetime: text("spacetime")?,
+            passes: text("passes")?,
+            id: ids,
+            x: rows("x")?,
+            v: rows("v")?,
+            s: rows("s")?,
+            nu: read_f64("nu", n)?,
+            n_comp: read_f64("n_comp", n)?,
+            n: read_f64("n", n)?,
+            u: read_f64("u", n)?,
+            p: read_f64("p", n)?,
+            h: read_f64("h", n)?,
+            e: read_f64("e", n)?,
+            theta: read_f64("theta", n)?,
+            alpha_av: read_f64("alpha_av", n)?,
+            h_guess: if checkpoint { Some(read_f64("h_guess", n)?) } else { None },
+            p_guess: if checkpoint { Some(read_f64("p_guess", n)?) } else { None },
+        })
+    }
+}

@@ -1,0 +1,44 @@
+//! Which passes ran: per-thread counters incremented once per call of each pass (not per
+//! particle), so that tests can prove that a pass a scene did not ask for never runs. The
+//! counters are thread-local: a pass is counted on the thread that called it (the rayon
+//! workers it fans out to are not counted separately).
+
+use std::cell::Cell;
+
+/// Counts of pass executions on the current thread.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PassCounts {
+    /// h-N iterations with neighbour search (`Sph::density`).
+    pub density: u64,
+    /// Pair loops (`Sph::pair_forces`, `Sph::pair_forces_symmetric`).
+    pub pair_loop: u64,
+    /// Gravitational source terms (d_i g) computed.
+    pub gravity: u64,
+    /// d_t g source terms computed.
+    pub dtg: u64,
+    /// Pair loops with viscosity compiled in.
+    pub viscosity: u64,
+    /// Pair loops with conductivity compiled in.
+    pub conductivity: u64,
+    /// Geodesic (dust) right-hand sides.
+    pub geodesic: u64,
+}
+
+thread_local! {
+    static COUNTS: Cell<PassCounts> = const { Cell::new(PassCounts {
+        density: 0, pair_loop: 0, gravity: 0, dtg: 0, viscosity: 0, conductivity: 0, geodesic: 0,
+    }) };
+}
+
+/// The counts on this thread so far.
+pub fn counts() -> PassCounts {
+    COUNTS.with(Cell::get)
+}
+
+pub(crate) fn bump(f: impl FnOnce(&mut PassCounts)) {
+    COUNTS.with(|c| {
+        let mut v = c.get();
+        f(&mut v);
+        c.set(v);
+    });
+}

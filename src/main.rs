@@ -1,0 +1,148 @@
+//! The `grsph` command line: run, check and list scenes, and inspect snapshots.
+
+use clap::{Parser, Subcommand};
+use grsph::io::{Scene, Snapshot};
+use grsph::run::{RunOptions, run};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+#[derive(Parser)]
+#[command(name = "grsph", version, about = "General-relativistic SPH on a given background spacetime (Rosswog 2010)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene file, or a built-in scene by name (default: marti_mueller_1).
+    Run {
+        /// Scene file (TOML) or built-in scene name.
+        scene: Option<String>,
+        /// Output folder (default: a folder named after the scene).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Replace the outputs of an earlier run in the output folder.
+        #[arg(long)]
+        overwrite: bool,
+    },
+    /// Validate a scene file without running it.
+    Check {
+        /// Scene file (TOML) or built-in scene name.
+        scene: String,
+    },
+    /// List the built-in scenes.
+    Scenes,
+    /// Print a snapshot's metadata and summary statistics.
+    Info {
+        /// Snapshot or checkpoint (HDF5).
+        snapshot: PathBuf,
+    },
+}
+
+fn load(scene: &str) -> Result<(Scene, String), String> {
+    if let Some(text) = grsph::scenes::builtin(scene) {
+        let s = Scene::from_toml(text, &format!("built-in scene {scene}")).map_err(|e| e.to_string())?;
+        return Ok((s, text.to_owned()));
+    }
+    Scene::from_file(std::path::Path::new(scene)).map_err(|e| e.to_string())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run {
+            scene,
+            out,
+            threads,
+            overwrite,
+        } => {
+            let name = scene.unwrap_or_else(|| grsph::scenes::BUILTIN[0].0.to_owned());
+            let (scene, text) = match load(&name) {
+                Ok(s) => s,
+                Err(e) => return fail(&e),
+            };
+            let out_dir = out.unwrap_or_else(|| PathBuf::from(&scene.name));
+            let stop = Arc::new(AtomicBool::new(false));
+            let flag = stop.clone();
+            if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+                eprintln!("grsph: warning: Ctrl-C will not write a checkpoint: {e}");
+            }
+            let opts = RunOptions {
+                out_dir: out_dir.clone(),
+                scene_text: text,
+                progress: std::io::stderr().is_terminal(),
+                stop: Some(stop),
+                max_steps: None,
+                overwrite,
+            };
+            let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build() {
+                Ok(p) => p,
+                Err(e) => return fail(&format!("cannot start {threads:?} threads: {e}")),
+            };
+            eprintln!("grsph: running {} ({}) into {}", scene.name, scene.description, out_dir.display());
+            match pool.install(|| run(&scene, &opts)) {
+                Ok(s) => {
+                    eprintln!(
+                        "grsph: {} particles, {} steps to t = {}; passes: {}",
+                        s.particles, s.steps, s.time, s.passes
+                    );
+                    eprintln!(
+                        "grsph: wrote {} snapshot(s), diagnostics.csv and {} in {}",
+                        s.snapshots.len(),
+                        s.checkpoint.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned()),
+                        out_dir.display()
+                    );
+                    if s.interrupted {
+                        eprintln!("grsph: interrupted; continue with particles.kind = \"from_snapshot\" on the checkpoint");
+                        return ExitCode::from(130);
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&e.to_string()),
+            }
+        }
+        Command::Check { scene } => match load(&scene) {
+            Ok((s, _)) => {
+                println!("{}: valid ({}, {}D, {})", scene, s.spacetime.name(), s.dimension, s.description);
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(&e),
+        },
+        Command::Scenes => {
+            for (name, text) in grsph::scenes::BUILTIN {
+                let desc = Scene::from_toml(text, name).map(|s| s.description).unwrap_or_default();
+                println!("{name:32} {desc}");
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Info { snapshot } => match Snapshot::read(&snapshot) {
+            Ok(s) => {
+                println!("{}", snapshot.display());
+                println!("  time {}  step {}  dimension {}  particles {}", s.time, s.step, s.dimension, s.len());
+                println!("  spacetime {}  passes {}", s.spacetime, s.passes);
+                println!("  checkpoint {}", s.h_guess.is_some());
+                for (name, v) in [("n", &s.n), ("u", &s.u), ("p", &s.p), ("h", &s.h), ("theta", &s.theta)] {
+                    let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                    let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
+                    println!("  {name:6} min {lo:.6e}  max {hi:.6e}  mean {mean:.6e}");
+                }
+                let energy: f64 = s.nu.iter().zip(&s.e).map(|(n, e)| n * e).sum();
+                println!("  total baryons {:.12e}  canonical energy {:.12e}", s.nu.iter().sum::<f64>(), energy);
+                ExitCode::SUCCESS
+            }
+            Err(e) => fail(&e.to_string()),
+        },
+    }
+}
+
+fn fail(message: &str) -> ExitCode {
+    eprintln!("grsph: error: {message}");
+    ExitCode::from(2)
+}

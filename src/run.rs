@@ -1,0 +1,672 @@
+//! Running a scene: one `match` turns the scene into a monomorphised simulation
+//! (`Sph<M, K, E, Dm, D>` or `Geodesics<M>`), so that passes a scene does not call for are not
+//! in the compiled step at all; then the time loop with snapshots, diagnostics, checkpoints
+//! and progress.
+
+use crate::setup::{Seed, eulerian, generate};
+use crate::{ActivePasses, RunError};
+use grsph_integrate::{LeapfrogParams, StepError, TimestepControl, Workspace, leapfrog, ssp_rk2, ssp_rk3};
+use grsph_io::scene::{EosSpec, IntegratorKind, KernelKind, ParticlesSpec, Sense, SpacetimeSpec};
+use grsph_io::{Diagnostics, DiagnosticsRow, Scene, Snapshot};
+use grsph_kernel::{CubicSpline, Kernel, QuinticSpline};
+use grsph_metric::{
+    Flrw, KerrBoyerLindquist, KerrSchild, Metric, Minkowski, OrbitSense, SchwarzschildIsotropic, kerr_circular_omega,
+};
+use grsph_neighbors::BoxDomain;
+use grsph_sph_gr::con2prim::prim2con_w;
+use grsph_sph_gr::{Dissipation, DissipationModel, DissipationParams, Eos, Geodesics, Ideal, IdealGas, Polytrope, Sph, SphParams, State};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// How to run.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Output folder (created if missing).
+    pub out_dir: PathBuf,
+    /// The scene file's text, stored in every snapshot.
+    pub scene_text: String,
+    /// Show a progress bar (only drawn when stderr is a terminal).
+    pub progress: bool,
+    /// Set to request a clean stop: a checkpoint is written and the run returns.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Stop after this many steps (counted from step 0), writing a checkpoint.
+    pub max_steps: Option<u64>,
+    /// Replace an existing run's outputs in `out_dir`.
+    pub overwrite: bool,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSummary {
+    /// Steps taken in total (including before a restart).
+    pub steps: u64,
+    /// Final simulation time.
+    pub time: f64,
+    /// The passes the run executed.
+    pub passes: ActivePasses,
+    /// Snapshots written.
+    pub snapshots: Vec<PathBuf>,
+    /// The checkpoint written at the end or on interruption.
+    pub checkpoint: PathBuf,
+    /// True if stopped by the stop flag or `max_steps`.
+    pub interrupted: bool,
+    /// Particle count.
+    pub particles: usize,
+}
+
+/// Runs a validated scene.
+pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    match scene.spacetime {
+        SpacetimeSpec::Minkowski => by_dim_flat(Minkowski, scene, opts),
+        SpacetimeSpec::Flrw { t0, exponent } => by_dim_flat(Flrw::new(t0, exponent).map_err(param)?, scene, opts),
+        SpacetimeSpec::SchwarzschildIsotropic { mass } => {
+            by_eos::<_, 3>(SchwarzschildIsotropic::new(mass).map_err(param)?, scene, opts)
+        }
+        SpacetimeSpec::KerrSchild { mass, spin } => by_eos::<_, 3>(KerrSchild::new(mass, spin).map_err(param)?, scene, opts),
+        SpacetimeSpec::KerrBoyerLindquist { mass, spin } => {
+            by_eos::<_, 3>(KerrBoyerLindquist::new(mass, spin).map_err(param)?, scene, opts)
+        }
+    }
+}
+
+fn param(e: grsph_metric::ParamError) -> RunError {
+    RunError::Setup(e.to_string())
+}
+
+fn prepare_out_dir(dir: &Path, overwrite: bool) -> Result<(), RunError> {
+    std::fs::create_dir_all(dir).map_err(|e| RunError::Output(format!("{}: cannot create: {e}", dir.display())))?;
+    let diag = dir.join("diagnostics.csv");
+    if diag.exists() && !overwrite {
+        return Err(RunError::Output(format!(
+            "{} already holds a run (diagnostics.csv); choose another --out or pass --overwrite",
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Flat-space scenes may be 1, 2 or 3 dimensional; black-hole scenes are 3D (checked by
+/// `Scene::validate`), so only D = 3 is instantiated for them.
+fn by_dim_flat<M: Metric>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    match scene.dimension {
+        1 => by_eos::<M, 1>(metric, scene, opts),
+        2 => by_eos::<M, 2>(metric, scene, opts),
+        _ => by_eos::<M, 3>(metric, scene, opts),
+    }
+}
+
+/// Each combination below is a separate monomorphised simulation; to keep build times sane on
+/// small machines the polytrope (a self-gravitating-star EOS) is instantiated in 3D only
+/// (`Scene::validate` rejects it elsewhere).
+fn by_eos<M: Metric, const D: usize>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    match scene.eos {
+        EosSpec::Dust => run_dust(metric, scene, opts),
+        EosSpec::IdealGas { gamma } => by_kernel::<M, IdealGas, D>(metric, IdealGas { gamma }, scene, opts),
+        EosSpec::Polytrope { k, gamma } if D == 3 => by_kernel::<M, Polytrope, 3>(metric, Polytrope { k, gamma }, scene, opts),
+        EosSpec::Polytrope { .. } => Err(RunError::Setup("the polytropic EOS needs dimension = 3".into())),
+    }
+}
+
+fn by_kernel<M: Metric, E: Eos, const D: usize>(metric: M, eos: E, scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    match scene.kernel.kind {
+        KernelKind::M4 => by_dissipation::<M, CubicSpline, E, D>(metric, CubicSpline, eos, scene, opts),
+        KernelKind::M6 => by_dissipation::<M, QuinticSpline, E, D>(metric, QuinticSpline, eos, scene, opts),
+    }
+}
+
+fn by_dissipation<M: Metric, K: Kernel, E: Eos, const D: usize>(
+    metric: M,
+    kernel: K,
+    eos: E,
+    scene: &Scene,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    match (scene.effects.viscosity, scene.effects.conductivity) {
+        (false, _) => run_fluid::<M, K, E, Ideal, D>(metric, kernel, eos, scene, opts),
+        (true, false) => run_fluid::<M, K, E, Dissipation<true, false>, D>(metric, kernel, eos, scene, opts),
+        (true, true) => run_fluid::<M, K, E, Dissipation<true, true>, D>(metric, kernel, eos, scene, opts),
+    }
+}
+
+/// The passes a fluid run executes, from the compile-time choices.
+fn fluid_passes<M: Metric, Dm: DissipationModel>(scene: &Scene) -> ActivePasses {
+    ActivePasses {
+        neighbour_search: true,
+        pair_loop: true,
+        gravity: !M::IS_FLAT,
+        dtg: !M::IS_STATIC,
+        viscosity: Dm::VISCOSITY,
+        conductivity: Dm::CONDUCTIVITY,
+        viscosity_switch: Dm::VISCOSITY && scene.effects.switch,
+        grad_h: scene.effects.grad_h,
+    }
+}
+
+fn sph_params(scene: &Scene, kind: KernelKind, d: usize) -> SphParams {
+    let e = &scene.effects;
+    SphParams {
+        eta: scene.kernel.eta.unwrap_or_else(|| kind.default_eta(d)),
+        grad_h: e.grad_h,
+        dissipation: DissipationParams {
+            alpha_min: e.alpha_min,
+            alpha_max: e.alpha_max,
+            switch: e.switch,
+            decay: e.decay,
+            alpha_u: e.alpha_u,
+        },
+        ..SphParams::default()
+    }
+}
+
+fn domain<const D: usize>(scene: &Scene) -> BoxDomain<D> {
+    let dom = &scene.domain;
+    if dom.lo.len() == D && dom.hi.len() == D {
+        let periodic: [bool; D] = core::array::from_fn(|k| dom.periodic.get(k).copied().unwrap_or(false));
+        BoxDomain::new(core::array::from_fn(|k| dom.lo[k]), core::array::from_fn(|k| dom.hi[k]), periodic)
+    } else {
+        BoxDomain::open()
+    }
+}
+
+/// Where a run starts: time, step, state, baryon numbers, ids and (for restarts) the solver's
+/// starting guesses.
+struct Start {
+    t: f64,
+    step: u64,
+    state: State,
+    nu: Vec<f64>,
+    ids: Vec<u64>,
+    guesses: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+fn from_snapshot(scene: &Scene, path: &str) -> Result<Start, RunError> {
+    let snap = Snapshot::read(Path::new(path)).map_err(|e| RunError::Input(e.to_string()))?;
+    if snap.dimension != scene.dimension as u64 {
+        return Err(RunError::Input(format!(
+            "{path}: snapshot has dimension {} but the scene has {}",
+            snap.dimension, scene.dimension
+        )));
+    }
+    if snap.spacetime != scene.spacetime.name() {
+        return Err(RunError::Input(format!(
+            "{path}: snapshot spacetime {} differs from the scene's {}",
+            snap.spacetime,
+            scene.spacetime.name()
+        )));
+    }
+    if snap.is_empty() {
+        return Err(RunError::Input(format!("{path}: the snapshot holds no particles")));
+    }
+    let n = snap.len();
+    let mut state = State::zeros(n);
+    for a in 0..n {
+        for k in 0..3 {
+            state.x[k][a] = snap.x[a][k];
+            state.s_dn[k][a] = snap.s[a][k];
+        }
+        state.e[a] = snap.e[a];
+        state.alpha_av[a] = snap.alpha_av[a];
+    }
+    let guesses = match (snap.h_guess, snap.p_guess) {
+        (Some(h), Some(p)) => (h, p),
+        _ => (snap.h.clone(), snap.p.clone()),
+    };
+    Ok(Start {
+        t: snap.time,
+        step: snap.step,
+        state,
+        nu: snap.nu,
+        ids: snap.id,
+        guesses: Some(guesses),
+    })
+}
+
+fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(
+    metric: M,
+    kernel: K,
+    eos: E,
+    scene: &Scene,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    let params = sph_params(scene, scene.kernel.kind, D);
+    let dom = domain::<D>(scene);
+    let passes = fluid_passes::<M, Dm>(scene);
+    let (start, spacing, seeds) = match &scene.particles {
+        ParticlesSpec::FromSnapshot { path } => (from_snapshot(scene, path)?, None, None),
+        _ => {
+            let (seeds, spacing) = generate(scene, D)?;
+            let n = seeds.len();
+            let start = Start {
+                t: if let SpacetimeSpec::Flrw { t0, .. } = scene.spacetime { t0 } else { 0.0 },
+                step: 0,
+                state: State::zeros(n),
+                nu: seeds.iter().map(|s| s.nu).collect(),
+                ids: (0..n as u64).collect(),
+                guesses: None,
+            };
+            (start, Some(spacing), Some(seeds))
+        }
+    };
+    let h0 = params.eta * spacing.unwrap_or(1.0);
+    let mut sys = Sph::<M, K, E, Dm, D>::new(metric, kernel, eos, params, dom, start.nu.clone(), h0).map_err(|e| RunError::Setup(e.to_string()))?;
+    let mut st = start.state;
+    if let Some(seeds) = seeds {
+        init_fluid(&mut sys, &mut st, &seeds, start.t, scene)?;
+    }
+    if let Some((h, p)) = start.guesses {
+        sys.derived.h = h;
+        sys.derived.p_guess = p;
+    }
+    let mut step_fn = |sys: &mut Sph<M, K, E, Dm, D>, t: f64, dt: f64, st: &mut State, ws: &mut Workspace<State>| -> Result<(), StepError<grsph_sph_gr::SphError>> {
+        let r = match scene.integrator.kind {
+            IntegratorKind::SspRk2 => ssp_rk2(sys, t, dt, st, ws),
+            IntegratorKind::SspRk3 => ssp_rk3(sys, t, dt, st, ws),
+            IntegratorKind::Leapfrog => leapfrog(sys, t, dt, st, ws, &LeapfrogParams { implicit: false, ..LeapfrogParams::default() }),
+        };
+        sys.wrap_positions(st);
+        r
+    };
+    time_loop(
+        scene,
+        opts,
+        passes,
+        start.t,
+        start.step,
+        &start.ids,
+        &mut sys,
+        &mut st,
+        |sys, t, st, rates| sys.rhs(t, st, rates),
+        |sys, rates| sys.timestep(rates, &control(scene)),
+        &mut step_fn,
+        |sys| (sys.derived.h.clone(), sys.derived.p_guess.clone()),
+        |sys, st| fluid_snapshot(sys, st),
+        |sys, _, _| {
+            let d = &sys.derived;
+            let (lo, hi) = d.lorentz.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
+            (lo, hi, d.con2prim_iterations)
+        },
+    )
+}
+
+fn control(scene: &Scene) -> TimestepControl {
+    match scene.integrator.fixed_dt {
+        Some(dt) => TimestepControl::Fixed(dt),
+        None => TimestepControl::Adaptive {
+            courant: scene.integrator.courant,
+            accel: scene.integrator.accel,
+            max: scene.integrator.max_dt,
+        },
+    }
+}
+
+/// Evolved variables from the seeds' primitive states at the summed densities:
+/// n = N / (sqrt(gamma) W), then S_i and e from eqs. (26) and (32).
+fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(
+    sys: &mut Sph<M, K, E, Dm, D>,
+    st: &mut State,
+    seeds: &[Seed],
+    t: f64,
+    scene: &Scene,
+) -> Result<(), RunError> {
+    for (a, s) in seeds.iter().enumerate() {
+        for k in 0..3 {
+            st.x[k][a] = s.x[k];
+        }
+        st.alpha_av[a] = scene.effects.alpha_max;
+        let ev = [t, s.x[0], s.x[1], s.x[2]];
+        check_particle(&sys.metric, &ev, a)?;
+    }
+    sys.wrap_positions(st);
+    sys.density(st).map_err(|e| RunError::Setup(e.to_string()))?;
+    for (a, s) in seeds.iter().enumerate() {
+        let ev = [t, st.x[0][a], st.x[1][a], st.x[2][a]];
+        let split = sys.metric.split(&ev);
+        let (vel, w) = eulerian(&sys.metric, &ev, s.state.v, a)?;
+        let n = sys.derived.n_comp[a] / (split.sqrt_gamma * w);
+        let u = internal_energy(&scene.eos, s.state.n, s.state.p);
+        let c = prim2con_w(&sys.eos, &split, vel, w, n, u);
+        for k in 0..3 {
+            st.s_dn[k][a] = c.s_dn[k];
+        }
+        st.e[a] = c.e;
+    }
+    Ok(())
+}
+
+/// u of the nominal state: ideal gas u = P / ((Gamma - 1) n); polytrope u = K n^(Gamma-1) /
+/// (Gamma - 1), the isentropic value (the scene's p is not used).
+fn internal_energy(eos: &EosSpec, n: f64, p: f64) -> f64 {
+    match *eos {
+        EosSpec::IdealGas { gamma } => p / ((gamma - 1.0) * n),
+        EosSpec::Polytrope { k, gamma } => k * n.powf(gamma - 1.0) / (gamma - 1.0),
+        EosSpec::Dust => 0.0,
+    }
+}
+
+fn check_particle<M: Metric>(metric: &M, ev: &[f64; 4], a: usize) -> Result<(), RunError> {
+    metric
+        .check_event(ev)
+        .map_err(|e| RunError::Setup(format!("particle {a} at {:?}: {e}", &ev[1..])))?;
+    if metric.is_inside_horizon(&[ev[1], ev[2], ev[3]], 1.0) {
+        return Err(RunError::Setup(format!(
+            "particle {a} at {:?} is inside the horizon (r = {} <= r_H = {})",
+            &ev[1..],
+            metric.radial_coordinate(&[ev[1], ev[2], ev[3]]),
+            metric.horizon().map_or(0.0, |h| h.radius)
+        )));
+    }
+    Ok(())
+}
+
+fn fluid_snapshot<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(sys: &Sph<M, K, E, Dm, D>, st: &State) -> Snapshot {
+    let d = &sys.derived;
+    let n = st.len();
+    Snapshot {
+        x: (0..n).map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]]).collect(),
+        v: (0..n).map(|a| [d.v_up[0][a], d.v_up[1][a], d.v_up[2][a]]).collect(),
+        s: (0..n).map(|a| [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]]).collect(),
+        nu: sys.nu.clone(),
+        n_comp: d.n_comp.clone(),
+        n: d.n.clone(),
+        u: d.u.clone(),
+        p: d.p.clone(),
+        h: d.h.clone(),
+        e: st.e.clone(),
+        theta: d.theta.clone(),
+        alpha_av: st.alpha_av.clone(),
+        ..Snapshot::default()
+    }
+}
+
+/// Dust: geodesic motion only, no neighbour search and no pair loop.
+fn run_dust<M: Metric>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    let passes = ActivePasses {
+        gravity: !M::IS_FLAT,
+        dtg: !M::IS_STATIC,
+        ..ActivePasses::default()
+    };
+    let start = match &scene.particles {
+        ParticlesSpec::FromSnapshot { path } => from_snapshot(scene, path)?,
+        ParticlesSpec::Geodesics { list, orbits } => {
+            let mut xs: Vec<([f64; 3], [f64; 3])> = list.iter().map(|g| (g.x, g.u)).collect();
+            for o in orbits {
+                xs.push(orbit_initial(&scene.spacetime, &metric, o.radius, o.sense, o.omega_factor)?);
+            }
+            let n = xs.len();
+            let mut state = State::zeros(n);
+            for (a, (x, u)) in xs.iter().enumerate() {
+                check_particle(&metric, &[0.0, x[0], x[1], x[2]], a)?;
+                for k in 0..3 {
+                    state.x[k][a] = x[k];
+                    state.s_dn[k][a] = u[k];
+                }
+                state.e[a] = dust_energy(&metric, &[0.0, x[0], x[1], x[2]], u);
+            }
+            Start {
+                t: 0.0,
+                step: 0,
+                state,
+                nu: vec![1.0; n],
+                ids: (0..n as u64).collect(),
+                guesses: None,
+            }
+        }
+        _ => unreachable!("validated: dust needs geodesics or a snapshot"),
+    };
+    let mut sys = Geodesics { metric };
+    let mut st = start.state;
+    // Dust has no solver guesses; checkpoints carry zeros so that they stay restartable.
+    let n_dust = st.len();
+    let nu = start.nu.clone();
+    let mut step_fn = |sys: &mut Geodesics<M>, t: f64, dt: f64, st: &mut State, ws: &mut Workspace<State>| match scene.integrator.kind {
+        IntegratorKind::SspRk2 => ssp_rk2(sys, t, dt, st, ws),
+        IntegratorKind::SspRk3 => ssp_rk3(sys, t, dt, st, ws),
+        IntegratorKind::Leapfrog => leapfrog(sys, t, dt, st, ws, &LeapfrogParams::default()),
+    };
+    let max_dt = scene.integrator.fixed_dt.unwrap_or(scene.integrator.max_dt);
+    time_loop(
+        scene,
+        opts,
+        passes,
+        start.t,
+        start.step,
+        &start.ids,
+        &mut sys,
+        &mut st,
+        |sys, t, st, rates| sys.rhs(t, st, rates),
+        |_, _| max_dt,
+        &mut step_fn,
+        |sys: &Geodesics<M>| {
+            let _ = sys;
+            (vec![0.0; n_dust], vec![0.0; n_dust])
+        },
+        |_, st| {
+            let n = st.len();
+            Snapshot {
+                x: (0..n).map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]]).collect(),
+                v: vec![[0.0; 3]; n],
+                s: (0..n).map(|a| [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]]).collect(),
+                nu: nu.clone(),
+                n_comp: vec![0.0; n],
+                n: vec![0.0; n],
+                u: vec![0.0; n],
+                p: vec![0.0; n],
+                h: vec![0.0; n],
+                e: st.e.clone(),
+                theta: vec![0.0; n],
+                alpha_av: vec![0.0; n],
+                ..Snapshot::default()
+            }
+        },
+        |sys, t, st| {
+            // W = sqrt(1 + gamma^ij S_i S_j) for dust (S_i = U_i).
+            let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+            for a in 0..st.len() {
+                let split = sys.metric.split(&[t, st.x[0][a], st.x[1][a], st.x[2][a]]);
+                let s = [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]];
+                let mut s2 = 0.0;
+                for i in 0..3 {
+                    for j in 0..3 {
+                        s2 += split.gamma_up[i][j] * s[i] * s[j];
+                    }
+                }
+                let w = (1.0 + s2).sqrt();
+                lo = lo.min(w);
+                hi = hi.max(w);
+            }
+            (lo, hi, 0)
+        },
+    )
+}
+
+/// e = v^i S_i + alpha / W for dust (eq. 32 with u = 0, h = 1), W = sqrt(1 + gamma^ij S_i S_j).
+fn dust_energy<M: Metric>(metric: &M, ev: &[f64; 4], s: &[f64; 3]) -> f64 {
+    let split = metric.split(ev);
+    let mut s_up = [0.0; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            s_up[i] += split.gamma_up[i][j] * s[j];
+        }
+    }
+    let w = (1.0 + (0..3).map(|i| s_up[i] * s[i]).sum::<f64>()).sqrt();
+    let vs: f64 = (0..3).map(|i| (split.alpha * s_up[i] / w - split.beta_up[i]) * s[i]).sum();
+    vs + split.alpha / w
+}
+
+/// Position on +x and covariant velocity U_i of an equatorial orbit of Boyer-Lindquist (areal)
+/// radius r with angular velocity omega_factor times the circular one (Bardeen, Press &
+/// Teukolsky 1972, eq. 2.16): u^mu = u^t (1, 0, Omega x0, 0), U_i = g_{i mu} u^mu.
+fn orbit_initial<M: Metric>(spec: &SpacetimeSpec, metric: &M, r: f64, sense: Sense, factor: f64) -> Result<([f64; 3], [f64; 3]), RunError> {
+    let (m, a, x0) = match *spec {
+        SpacetimeSpec::KerrSchild { mass, spin } | SpacetimeSpec::KerrBoyerLindquist { mass, spin } => (mass, spin, (r * r + spin * spin).sqrt()),
+        SpacetimeSpec::SchwarzschildIsotropic { mass } => {
+            let iso = SchwarzschildIsotropic::new(mass).map_err(param)?;
+            (mass, 0.0, iso.isotropic_radius(r))
+        }
+        _ => return Err(RunError::Setup("orbits need a black-hole spacetime".into())),
+    };
+    let sense = match sense {
+        Sense::Prograde => OrbitSense::Prograde,
+        Sense::Retrograde => OrbitSense::Retrograde,
+    };
+    let omega = factor * kerr_circular_omega(m, a, r, sense);
+    let ev = [0.0, x0, 0.0, 0.0];
+    let g = metric.g_dn(&ev);
+    let vy = omega * x0;
+    let norm = -(g[0][0] + 2.0 * vy * g[0][2] + vy * vy * g[2][2]);
+    if !(norm > 0.0) {
+        return Err(RunError::Setup(format!("orbit at r = {r}: Omega = {omega} is not timelike there")));
+    }
+    let ut = 1.0 / norm.sqrt();
+    let u_up = [ut, 0.0, ut * vy, 0.0];
+    let u_dn: [f64; 3] = core::array::from_fn(|i| (0..4).map(|mu| g[i + 1][mu] * u_up[mu]).sum());
+    Ok(([x0, 0.0, 0.0], u_dn))
+}
+
+/// The time loop shared by fluid and dust runs.
+#[allow(clippy::too_many_arguments)]
+fn time_loop<S, Step>(
+    scene: &Scene,
+    opts: &RunOptions,
+    passes: ActivePasses,
+    t_start: f64,
+    step_start: u64,
+    ids: &[u64],
+    sys: &mut S,
+    st: &mut State,
+    mut rhs: impl FnMut(&mut S, f64, &State, &mut State) -> Result<(), grsph_sph_gr::SphError>,
+    mut dt_of: impl FnMut(&S, &State) -> f64,
+    step: &mut Step,
+    mut guesses: impl FnMut(&S) -> (Vec<f64>, Vec<f64>),
+    mut snapshot: impl FnMut(&S, &State) -> Snapshot,
+    mut stats: impl FnMut(&S, f64, &State) -> (f64, f64, u64),
+) -> Result<RunSummary, RunError>
+where
+    Step: FnMut(&mut S, f64, f64, &mut State, &mut Workspace<State>) -> Result<(), StepError<grsph_sph_gr::SphError>>,
+{
+    // The output folder is created only once the initial conditions are valid, so a rejected
+    // scene leaves nothing behind.
+    prepare_out_dir(&opts.out_dir, opts.overwrite)?;
+    let out = &opts.out_dir;
+    let diag_path = out.join("diagnostics.csv");
+    let mut diag = if step_start > 0 && diag_path.exists() && !opts.overwrite {
+        Diagnostics::append(&diag_path)
+    } else {
+        Diagnostics::create(&diag_path)
+    }
+    .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
+    let n = st.len();
+    let nu_total = |s: &S, snap: &Snapshot| -> f64 {
+        let _ = s;
+        snap.nu.iter().sum()
+    };
+    let finish_snapshot = |mut snap: Snapshot, t: f64, step_no: u64| -> Snapshot {
+        snap.time = t;
+        snap.step = step_no;
+        snap.dimension = scene.dimension as u64;
+        snap.scene = opts.scene_text.clone();
+        snap.spacetime = scene.spacetime.name().to_owned();
+        snap.passes = passes.to_string();
+        snap.id = ids.to_vec();
+        snap
+    };
+    let every = scene.output.every;
+    let t_end = scene.end_time;
+    let mut t = t_start;
+    let mut step_no = step_start;
+    let mut next_out = if every.is_finite() {
+        t_start + ((t - t_start) / every).ceil() * every
+    } else {
+        f64::INFINITY
+    };
+    let mut snapshots = Vec::new();
+    let mut rates = State::zeros(n);
+    let mut ws = Workspace::new(st);
+    let wall = Instant::now();
+    let bar = progress_bar(opts.progress, t_start, t_end);
+    let checkpoint = out.join("checkpoint.h5");
+    let interrupted;
+    loop {
+        let stop_requested = opts.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
+        let max_reached = opts.max_steps.is_some_and(|m| step_no >= m);
+        let done = t >= t_end * (1.0 - 1e-14);
+        let (h_guess, p_guess) = guesses(sys);
+        rhs(sys, t, st, &mut rates).map_err(|e| RunError::Physics { t, step: step_no, message: e.to_string() })?;
+        let snap = finish_snapshot(snapshot(sys, st), t, step_no);
+        if t >= next_out * (1.0 - 1e-12) || (done && every.is_finite()) || step_no == step_start && step_start == 0 {
+            let path = out.join(format!("snapshot_{:05}.h5", snapshots.len() + usize::from(step_start > 0) * 100_000));
+            snap.write(&path).map_err(|e| RunError::Output(e.to_string()))?;
+            snapshots.push(path);
+            while next_out <= t * (1.0 + 1e-12) {
+                next_out += every;
+            }
+        }
+        if done || stop_requested || max_reached {
+            let mut cp = snap.clone();
+            cp.h_guess = Some(h_guess);
+            cp.p_guess = Some(p_guess);
+            cp.write(&checkpoint).map_err(|e| RunError::Output(e.to_string()))?;
+            interrupted = !done;
+            break;
+        }
+        let dt = dt_of(sys, &rates).min(t_end - t).min(next_out - t);
+        let mut row = diagnostics_row(&snap, t, dt, nu_total(sys, &snap), wall.elapsed().as_secs_f64());
+        (row.w_min, row.w_max, row.con2prim_iterations) = stats(sys, t, st);
+        diag.row(&row)
+            .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
+        step(sys, t, dt, st, &mut ws).map_err(|e| RunError::Physics { t, step: step_no, message: e.to_string() })?;
+        t += dt;
+        step_no += 1;
+        if let Some(b) = &bar {
+            let rate = (step_no - step_start) as f64 / wall.elapsed().as_secs_f64().max(1e-9);
+            b.set_position((((t - t_start) / (t_end - t_start)) * 1000.0) as u64);
+            b.set_message(format!("t = {t:.4e}, dt = {dt:.3e}, {rate:.1} steps/s"));
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(RunSummary {
+        steps: step_no,
+        time: t,
+        passes,
+        snapshots,
+        checkpoint,
+        interrupted,
+        particles: n,
+    })
+}
+
+fn diagnostics_row(snap: &Snapshot, t: f64, dt: f64, baryons: f64, wall: f64) -> DiagnosticsRow {
+    let n = snap.len();
+    let mut row = DiagnosticsRow {
+        time: t,
+        dt,
+        baryons,
+        wall,
+        ..DiagnosticsRow::default()
+    };
+    for a in 0..n {
+        let nu = snap.nu[a];
+        row.energy += nu * snap.e[a];
+        for k in 0..3 {
+            row.momentum[k] += nu * snap.s[a][k];
+        }
+        row.angular_momentum_z += nu * (snap.x[a][0] * snap.s[a][1] - snap.x[a][1] * snap.s[a][0]);
+    }
+    row
+}
+
+fn progress_bar(enabled: bool, t0: f64, t1: f64) -> Option<indicatif::ProgressBar> {
+    if !enabled || t1 <= t0 {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::with_draw_target(Some(1000), indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} (eta {eta})")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    Some(bar)
+}

@@ -1,0 +1,286 @@
+//! Scenes, the runner and the command line: built-in scenes validate and run, only the passes a
+//! scene calls for execute, checkpoints restart bit for bit, snapshots open in h5py, and bad
+//! input gets a clear error naming the file, key and value, with no partial output.
+
+use grsph::io::{Scene, Snapshot};
+use grsph::run::{RunOptions, run};
+use grsph::sph::passes::counts;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn opts(dir: &Path, text: &str, max_steps: Option<u64>) -> RunOptions {
+    RunOptions {
+        out_dir: dir.to_path_buf(),
+        scene_text: text.to_owned(),
+        progress: false,
+        stop: None,
+        max_steps,
+        overwrite: true,
+    }
+}
+
+/// A small 1D shock tube; `extra` replaces the spacetime/effects tables.
+fn tube(spacetime: &str, effects: &str) -> String {
+    format!(
+        r#"
+name = "tube"
+dimension = 1
+end_time = 0.05
+{spacetime}
+[domain]
+lo = [-0.5]
+hi = [1.5]
+[eos]
+kind = "ideal_gas"
+gamma = 1.4
+[particles]
+kind = "riemann"
+interface = 0.5
+count_left = 100
+left = {{ n = 1.0, p = 1.0 }}
+right = {{ n = 0.5, p = 0.2 }}
+{effects}
+"#
+    )
+}
+
+#[test]
+fn every_builtin_scene_validates() {
+    for (name, text) in grsph::scenes::BUILTIN {
+        let s = Scene::from_toml(text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(&s.name, name, "scene name matches its key");
+    }
+}
+
+#[test]
+fn passes_that_are_off_never_run() {
+    // Minimal: Minkowski, no dissipation.
+    let text = tube("[spacetime]\nkind = \"minkowski\"", "[effects]\nviscosity = false\nconductivity = false");
+    let scene = Scene::from_toml(&text, "tube").unwrap();
+    let before = counts();
+    let s = run(&scene, &opts(&tmp("minimal"), &text, Some(5))).unwrap();
+    let c = counts();
+    assert!(c.density > before.density && c.pair_loop > before.pair_loop, "hydro ran");
+    assert_eq!(c.gravity, before.gravity, "no gravity source terms on Minkowski");
+    assert_eq!(c.dtg, before.dtg, "no d_t g term on a static spacetime");
+    assert_eq!(c.viscosity, before.viscosity, "no viscosity when switched off");
+    assert_eq!(c.conductivity, before.conductivity, "no conductivity when switched off");
+    assert_eq!(s.passes.to_string(), "neighbour_search,pair_loop,grad_h");
+
+    // FLRW with dissipation: every pass runs.
+    let text = tube("[spacetime]\nkind = \"flrw\"\nt0 = 1.0\nexponent = 0.5", "");
+    let scene = Scene::from_toml(&text, "tube").unwrap();
+    let before = counts();
+    run(&scene, &opts(&tmp("full"), &text, Some(3))).unwrap();
+    let c = counts();
+    assert!(c.gravity > before.gravity && c.dtg > before.dtg && c.viscosity > before.viscosity && c.conductivity > before.conductivity);
+
+    // Dust: no neighbour search and no pair loop at all.
+    let text = grsph::scenes::builtin("circular_orbit_kerr").unwrap();
+    let scene = Scene::from_toml(text, "kerr").unwrap();
+    let before = counts();
+    let s = run(&scene, &opts(&tmp("dust"), text, Some(20))).unwrap();
+    let c = counts();
+    assert!(c.geodesic > before.geodesic && c.gravity > before.gravity);
+    assert_eq!((c.density, c.pair_loop), (before.density, before.pair_loop), "dust needs no neighbours");
+    assert_eq!(s.passes.to_string(), "gravity");
+}
+
+fn read_all(path: &Path) -> Snapshot {
+    Snapshot::read(path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn checkpoint_restart_is_bitwise_identical() {
+    let text = tube("[spacetime]\nkind = \"minkowski\"", "").replace("end_time = 0.05", "end_time = 1.0");
+    let scene = Scene::from_toml(&text, "tube").unwrap();
+    let straight = tmp("straight");
+    run(&scene, &opts(&straight, &text, Some(40))).unwrap();
+    let half = tmp("half");
+    run(&scene, &opts(&half, &text, Some(20))).unwrap();
+    let cp = half.join("checkpoint.h5");
+    let restart_text = text.replace(
+        "[particles]\nkind = \"riemann\"\ninterface = 0.5\ncount_left = 100\nleft = { n = 1.0, p = 1.0 }\nright = { n = 0.5, p = 0.2 }",
+        &format!("[particles]\nkind = \"from_snapshot\"\npath = \"{}\"", cp.display()),
+    );
+    assert_ne!(restart_text, text, "the restart scene replaces the generator");
+    let restart = Scene::from_toml(&restart_text, "restart").unwrap();
+    let resumed = tmp("resumed");
+    run(&restart, &opts(&resumed, &restart_text, Some(40))).unwrap();
+    let (a, b) = (read_all(&straight.join("checkpoint.h5")), read_all(&resumed.join("checkpoint.h5")));
+    assert_eq!(a.step, 40);
+    assert_eq!(a.time.to_bits(), b.time.to_bits());
+    assert_eq!((a.x.clone(), a.s.clone(), a.e.clone(), a.alpha_av.clone()), (b.x, b.s, b.e, b.alpha_av), "state differs after restart");
+    assert_eq!(a.h_guess, b.h_guess);
+}
+
+#[test]
+fn snapshots_open_in_h5py_with_fields_and_attributes() {
+    let text = tube("[spacetime]\nkind = \"minkowski\"", "");
+    let scene = Scene::from_toml(&text, "tube").unwrap();
+    let dir = tmp("h5py");
+    let s = run(&scene, &opts(&dir, &text, Some(3))).unwrap();
+    let snap = &s.snapshots[0];
+    let script = format!(
+        r#"
+import h5py, sys
+f = h5py.File(r"{}", "r")
+n = int(f.attrs["n_particles"])
+need = ["x", "v", "nu", "n_comp", "n", "u", "p", "h", "s", "e", "theta", "id"]
+missing = [k for k in need if k not in f]
+assert not missing, missing
+assert f["x"].shape == (n, 3) and f["s"].shape == (n, 3) and f["nu"].shape == (n,)
+for a in ["time", "step", "scene", "spacetime", "passes", "code_version", "units"]:
+    assert a in f.attrs, a
+assert f.attrs["spacetime"].decode() == "minkowski"
+assert "pair_loop" in f.attrs["passes"].decode()
+assert "name = \"tube\"" in f.attrs["scene"].decode()
+assert abs(f["nu"][:].sum() - {}) < 1e-12
+print("ok", n)
+"#,
+        snap.display(),
+        read_all(snap).nu.iter().sum::<f64>()
+    );
+    let out = Command::new("python3").arg("-c").arg(&script).output().expect("python3 runs (installed by .ci/run)");
+    assert!(
+        out.status.success(),
+        "h5py check failed: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Runs the binary and returns (exit code, stderr).
+fn grsph(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_grsph")).args(args).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout))
+}
+
+/// Writes `text` to a scene file and checks that `grsph run` fails naming each of `needles`,
+/// leaving no output folder behind.
+fn rejects(tag: &str, text: &str, needles: &[&str]) {
+    let dir = tmp(tag);
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join(format!("{tag}.toml"));
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let (code, msg) = grsph(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{tag}: exit code, message: {msg}");
+    assert!(!msg.contains("panicked"), "{tag}: panicked: {msg}");
+    for n in needles {
+        assert!(msg.contains(n), "{tag}: message lacks {n:?}: {msg}");
+    }
+    assert!(!out.exists(), "{tag}: partial output left in {}", out.display());
+}
+
+#[test]
+fn bad_input_gets_a_clear_error_and_no_output() {
+    let good = tube("[spacetime]\nkind = \"minkowski\"", "");
+    rejects("unknown_key", &good.replace("end_time = 0.05", "end_time = 0.05\nend_tme = 1.0"), &["unknown_key.toml", "end_tme"]);
+    rejects("wrong_type", &good.replace("end_time = 0.05", "end_time = \"soon\""), &["wrong_type.toml", "end_time"]);
+    rejects("negative_density", &good.replace("n = 0.5", "n = -0.5"), &["particles.right.n", "-0.5"]);
+    rejects("zero_pressure", &good.replace("p = 0.2", "p = 0.0"), &["particles.right.p", "0"]);
+    rejects("superluminal", &good.replace("p = 0.2 }", "p = 0.2, v = [1.0, 0.0, 0.0] }"), &["particles.right.v", "1.0"]);
+    rejects("gamma", &good.replace("gamma = 1.4", "gamma = 2.5"), &["eos.gamma", "2.5"]);
+    rejects("empty", &good.replace("count_left = 100", "count_left = 0"), &["particles.count_left", "empty"]);
+    let horizon = r#"
+name = "plunge"
+dimension = 3
+end_time = 1.0
+[spacetime]
+kind = "kerr_schild"
+mass = 1.0
+spin = 0.5
+[eos]
+kind = "dust"
+[particles]
+kind = "geodesics"
+list = [{ x = [1.2, 0.0, 0.0], u = [0.0, 0.0, 0.0] }]
+"#;
+    rejects("inside_horizon", horizon, &["particle 0", "inside the horizon", "1.2"]);
+    let (code, msg) = grsph(&["run", "/nonexistent/scene.toml"]);
+    assert_eq!(code, 2);
+    assert!(msg.contains("/nonexistent/scene.toml") && msg.contains("cannot read"), "{msg}");
+}
+
+#[test]
+fn corrupt_or_truncated_snapshots_are_errors() {
+    let text = tube("[spacetime]\nkind = \"minkowski\"", "");
+    let scene = Scene::from_toml(&text, "tube").unwrap();
+    let dir = tmp("corrupt");
+    let s = run(&scene, &opts(&dir, &text, Some(2))).unwrap();
+    let bytes = std::fs::read(&s.checkpoint).unwrap();
+    let truncated = dir.join("truncated.h5");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let garbage = dir.join("garbage.h5");
+    std::fs::write(&garbage, b"this is not an HDF5 file at all").unwrap();
+    for bad in [&truncated, &garbage] {
+        let (code, msg) = grsph(&["info", bad.to_str().unwrap()]);
+        assert_eq!(code, 2, "{msg}");
+        assert!(msg.contains(bad.to_str().unwrap()) && !msg.contains("panicked"), "{msg}");
+        let restart = text.replace(
+            "[particles]\nkind = \"riemann\"\ninterface = 0.5\ncount_left = 100\nleft = { n = 1.0, p = 1.0 }\nright = { n = 0.5, p = 0.2 }",
+            &format!("[particles]\nkind = \"from_snapshot\"\npath = \"{}\"", bad.display()),
+        );
+        let file = dir.join("restart.toml");
+        std::fs::write(&file, &restart).unwrap();
+        let out = dir.join("restart_out");
+        let (code, msg) = grsph(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 2, "{msg}");
+        assert!(msg.contains(bad.to_str().unwrap()), "{msg}");
+        assert!(!out.exists(), "no partial output");
+    }
+    let (code, msg) = grsph(&["info", s.checkpoint.to_str().unwrap()]);
+    assert_eq!(code, 0, "{msg}");
+    assert!(msg.contains("particles") && msg.contains("checkpoint true"), "{msg}");
+}
+
+#[test]
+fn command_line_lists_and_checks_scenes() {
+    let (code, msg) = grsph(&["scenes"]);
+    assert_eq!(code, 0);
+    for (name, _) in grsph::scenes::BUILTIN {
+        assert!(msg.contains(name), "{name} missing from: {msg}");
+    }
+    let (code, msg) = grsph(&["check", "marti_mueller_2"]);
+    assert_eq!(code, 0, "{msg}");
+    assert!(msg.contains("valid"));
+}
+
+#[test]
+fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
+    let dir = tmp("ctrlc");
+    std::fs::create_dir_all(&dir).unwrap();
+    // A long run: many orbits of one dust particle with a small step.
+    let text = grsph::scenes::builtin("circular_orbit_kerr")
+        .unwrap()
+        .replace("end_time = 1000.0", "end_time = 1.0e9")
+        .replace("max_dt = 0.5", "max_dt = 0.01");
+    let file = dir.join("long.toml");
+    std::fs::write(&file, &text).unwrap();
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_grsph"))
+        .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until the run has started writing, then interrupt it.
+    let start = std::time::Instant::now();
+    while !out.join("diagnostics.csv").exists() {
+        assert!(start.elapsed().as_secs() < 60, "run did not start");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let code = child.wait().unwrap().code();
+    assert_eq!(code, Some(130), "interrupted runs exit with 130");
+    let cp = read_all(&out.join("checkpoint.h5"));
+    assert!(cp.step > 0 && cp.h_guess.is_some(), "checkpoint written at step {}", cp.step);
+}
