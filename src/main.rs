@@ -1,5 +1,8 @@
 //! The `grsph` command line: run, check and list scenes, and inspect snapshots.
 
+// `scenes`, `check` and `info` print their results to stdout: that is their output.
+#![allow(clippy::print_stdout)]
+
 use clap::{Parser, Subcommand};
 use grsph::io::{Scene, Snapshot};
 use grsph::run::{RunOptions, run};
@@ -10,7 +13,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Parser)]
-#[command(name = "grsph", version, about = "General-relativistic SPH on a given background spacetime (Rosswog 2010)")]
+#[command(
+    name = "grsph",
+    version,
+    about = "General-relativistic SPH on a given background spacetime (Rosswog 2010)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -48,7 +55,8 @@ enum Command {
 
 fn load(scene: &str) -> Result<(Scene, String), String> {
     if let Some(text) = grsph::scenes::builtin(scene) {
-        let s = Scene::from_toml(text, &format!("built-in scene {scene}")).map_err(|e| e.to_string())?;
+        let s = Scene::from_toml(text, &format!("built-in scene {scene}"))
+            .map_err(|e| e.to_string())?;
         return Ok((s, text.to_owned()));
     }
     Scene::from_file(std::path::Path::new(scene)).map_err(|e| e.to_string())
@@ -82,11 +90,23 @@ fn main() -> ExitCode {
                 max_steps: None,
                 overwrite,
             };
-            let pool = match rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build() {
+            let pool = match rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.unwrap_or(0))
+                .build()
+            {
                 Ok(p) => p,
                 Err(e) => return fail(&format!("cannot start {threads:?} threads: {e}")),
             };
-            eprintln!("grsph: running {} ({}) into {}", scene.name, scene.description, out_dir.display());
+            eprintln!(
+                "grsph: running {} ({}) into {}",
+                scene.name,
+                scene.description,
+                out_dir.display()
+            );
+            eprintln!(
+                "grsph: active passes: {}",
+                grsph::run::resolve_passes(&scene)
+            );
             match pool.install(|| run(&scene, &opts)) {
                 Ok(s) => {
                     eprintln!(
@@ -96,11 +116,15 @@ fn main() -> ExitCode {
                     eprintln!(
                         "grsph: wrote {} snapshot(s), diagnostics.csv and {} in {}",
                         s.snapshots.len(),
-                        s.checkpoint.file_name().map_or(String::new(), |f| f.to_string_lossy().into_owned()),
+                        s.checkpoint
+                            .file_name()
+                            .map_or(String::new(), |f| f.to_string_lossy().into_owned()),
                         out_dir.display()
                     );
                     if s.interrupted {
-                        eprintln!("grsph: interrupted; continue with particles.kind = \"from_snapshot\" on the checkpoint");
+                        eprintln!(
+                            "grsph: interrupted; continue with particles.kind = \"from_snapshot\" on the checkpoint"
+                        );
                         return ExitCode::from(130);
                     }
                     ExitCode::SUCCESS
@@ -110,14 +134,22 @@ fn main() -> ExitCode {
         }
         Command::Check { scene } => match load(&scene) {
             Ok((s, _)) => {
-                println!("{}: valid ({}, {}D, {})", scene, s.spacetime.name(), s.dimension, s.description);
+                println!(
+                    "{}: valid ({}, {}D, {})",
+                    scene,
+                    s.spacetime.name(),
+                    s.dimension,
+                    s.description
+                );
                 ExitCode::SUCCESS
             }
             Err(e) => fail(&e),
         },
         Command::Scenes => {
             for (name, text) in grsph::scenes::BUILTIN {
-                let desc = Scene::from_toml(text, name).map(|s| s.description).unwrap_or_default();
+                let desc = Scene::from_toml(text, name)
+                    .map(|s| s.description)
+                    .unwrap_or_default();
                 println!("{name:32} {desc}");
             }
             ExitCode::SUCCESS
@@ -125,16 +157,36 @@ fn main() -> ExitCode {
         Command::Info { snapshot } => match Snapshot::read(&snapshot) {
             Ok(s) => {
                 println!("{}", snapshot.display());
-                println!("  time {}  step {}  dimension {}  particles {}", s.time, s.step, s.dimension, s.len());
+                println!(
+                    "  time {}  step {}  dimension {}  particles {}",
+                    s.time,
+                    s.step,
+                    s.dimension,
+                    s.len()
+                );
                 println!("  spacetime {}  passes {}", s.spacetime, s.passes);
                 println!("  checkpoint {}", s.h_guess.is_some());
-                for (name, v) in [("n", &s.n), ("u", &s.u), ("p", &s.p), ("h", &s.h), ("theta", &s.theta)] {
-                    let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                for (name, v) in [
+                    ("n", &s.n),
+                    ("u", &s.u),
+                    ("p", &s.p),
+                    ("h", &s.h),
+                    ("theta", &s.theta),
+                ] {
+                    let (lo, hi) = v
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                            (a.min(x), b.max(x))
+                        });
                     let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
                     println!("  {name:6} min {lo:.6e}  max {hi:.6e}  mean {mean:.6e}");
                 }
                 let energy: f64 = s.nu.iter().zip(&s.e).map(|(n, e)| n * e).sum();
-                println!("  total baryons {:.12e}  canonical energy {:.12e}", s.nu.iter().sum::<f64>(), energy);
+                println!(
+                    "  total baryons {:.12e}  canonical energy {:.12e}",
+                    s.nu.iter().sum::<f64>(),
+                    energy
+                );
                 ExitCode::SUCCESS
             }
             Err(e) => fail(&e.to_string()),

@@ -5,16 +5,22 @@
 
 use crate::setup::{Seed, eulerian, generate};
 use crate::{ActivePasses, RunError};
-use grsph_integrate::{LeapfrogParams, StepError, TimestepControl, Workspace, leapfrog, ssp_rk2, ssp_rk3};
+use grsph_integrate::{
+    LeapfrogParams, StepError, TimestepControl, Workspace, leapfrog, ssp_rk2, ssp_rk3,
+};
 use grsph_io::scene::{EosSpec, IntegratorKind, KernelKind, ParticlesSpec, Sense, SpacetimeSpec};
 use grsph_io::{Diagnostics, DiagnosticsRow, Scene, Snapshot};
 use grsph_kernel::{CubicSpline, Kernel, QuinticSpline};
 use grsph_metric::{
-    Flrw, KerrBoyerLindquist, KerrSchild, Metric, Minkowski, OrbitSense, SchwarzschildIsotropic, kerr_circular_omega,
+    Flrw, KerrBoyerLindquist, KerrSchild, Metric, Minkowski, OrbitSense, SchwarzschildIsotropic,
+    kerr_circular_omega,
 };
 use grsph_neighbors::BoxDomain;
 use grsph_sph_gr::con2prim::prim2con_w;
-use grsph_sph_gr::{Dissipation, DissipationModel, DissipationParams, Eos, Geodesics, Ideal, IdealGas, Polytrope, Sph, SphParams, State};
+use grsph_sph_gr::{
+    Dissipation, DissipationModel, DissipationParams, Eos, Geodesics, Ideal, IdealGas, Polytrope,
+    Sph, SphParams, State,
+};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -56,18 +62,44 @@ pub struct RunSummary {
     pub particles: usize,
 }
 
+/// The passes a scene calls for, resolved from the scene alone (what `run` will execute; the
+/// runner's summary reports the same set from the compiled types, and a test checks they
+/// agree).
+pub fn resolve_passes(scene: &Scene) -> ActivePasses {
+    let dust = matches!(scene.eos, EosSpec::Dust);
+    let e = &scene.effects;
+    ActivePasses {
+        neighbour_search: !dust,
+        pair_loop: !dust,
+        gravity: !matches!(scene.spacetime, SpacetimeSpec::Minkowski),
+        dtg: matches!(scene.spacetime, SpacetimeSpec::Flrw { .. }),
+        viscosity: !dust && e.viscosity,
+        conductivity: !dust && e.conductivity,
+        viscosity_switch: !dust && e.viscosity && e.switch,
+        grad_h: !dust && e.grad_h,
+    }
+}
+
 /// Runs a validated scene.
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     match scene.spacetime {
         SpacetimeSpec::Minkowski => by_dim_flat(Minkowski, scene, opts),
-        SpacetimeSpec::Flrw { t0, exponent } => by_dim_flat(Flrw::new(t0, exponent).map_err(param)?, scene, opts),
-        SpacetimeSpec::SchwarzschildIsotropic { mass } => {
-            by_eos::<_, 3>(SchwarzschildIsotropic::new(mass).map_err(param)?, scene, opts)
+        SpacetimeSpec::Flrw { t0, exponent } => {
+            by_dim_flat(Flrw::new(t0, exponent).map_err(param)?, scene, opts)
         }
-        SpacetimeSpec::KerrSchild { mass, spin } => by_eos::<_, 3>(KerrSchild::new(mass, spin).map_err(param)?, scene, opts),
-        SpacetimeSpec::KerrBoyerLindquist { mass, spin } => {
-            by_eos::<_, 3>(KerrBoyerLindquist::new(mass, spin).map_err(param)?, scene, opts)
+        SpacetimeSpec::SchwarzschildIsotropic { mass } => by_eos::<_, 3>(
+            SchwarzschildIsotropic::new(mass).map_err(param)?,
+            scene,
+            opts,
+        ),
+        SpacetimeSpec::KerrSchild { mass, spin } => {
+            by_eos::<_, 3>(KerrSchild::new(mass, spin).map_err(param)?, scene, opts)
         }
+        SpacetimeSpec::KerrBoyerLindquist { mass, spin } => by_eos::<_, 3>(
+            KerrBoyerLindquist::new(mass, spin).map_err(param)?,
+            scene,
+            opts,
+        ),
     }
 }
 
@@ -76,7 +108,8 @@ fn param(e: grsph_metric::ParamError) -> RunError {
 }
 
 fn prepare_out_dir(dir: &Path, overwrite: bool) -> Result<(), RunError> {
-    std::fs::create_dir_all(dir).map_err(|e| RunError::Output(format!("{}: cannot create: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| RunError::Output(format!("{}: cannot create: {e}", dir.display())))?;
     let diag = dir.join("diagnostics.csv");
     if diag.exists() && !overwrite {
         return Err(RunError::Output(format!(
@@ -89,7 +122,11 @@ fn prepare_out_dir(dir: &Path, overwrite: bool) -> Result<(), RunError> {
 
 /// Flat-space scenes may be 1, 2 or 3 dimensional; black-hole scenes are 3D (checked by
 /// `Scene::validate`), so only D = 3 is instantiated for them.
-fn by_dim_flat<M: Metric>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+fn by_dim_flat<M: Metric>(
+    metric: M,
+    scene: &Scene,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
     match scene.dimension {
         1 => by_eos::<M, 1>(metric, scene, opts),
         2 => by_eos::<M, 2>(metric, scene, opts),
@@ -100,19 +137,38 @@ fn by_dim_flat<M: Metric>(metric: M, scene: &Scene, opts: &RunOptions) -> Result
 /// Each combination below is a separate monomorphised simulation; to keep build times sane on
 /// small machines the polytrope (a self-gravitating-star EOS) is instantiated in 3D only
 /// (`Scene::validate` rejects it elsewhere).
-fn by_eos<M: Metric, const D: usize>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+fn by_eos<M: Metric, const D: usize>(
+    metric: M,
+    scene: &Scene,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
     match scene.eos {
         EosSpec::Dust => run_dust(metric, scene, opts),
-        EosSpec::IdealGas { gamma } => by_kernel::<M, IdealGas, D>(metric, IdealGas { gamma }, scene, opts),
-        EosSpec::Polytrope { k, gamma } if D == 3 => by_kernel::<M, Polytrope, 3>(metric, Polytrope { k, gamma }, scene, opts),
-        EosSpec::Polytrope { .. } => Err(RunError::Setup("the polytropic EOS needs dimension = 3".into())),
+        EosSpec::IdealGas { gamma } => {
+            by_kernel::<M, IdealGas, D>(metric, IdealGas { gamma }, scene, opts)
+        }
+        EosSpec::Polytrope { k, gamma } if D == 3 => {
+            by_kernel::<M, Polytrope, 3>(metric, Polytrope { k, gamma }, scene, opts)
+        }
+        EosSpec::Polytrope { .. } => Err(RunError::Setup(
+            "the polytropic EOS needs dimension = 3".into(),
+        )),
     }
 }
 
-fn by_kernel<M: Metric, E: Eos, const D: usize>(metric: M, eos: E, scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+fn by_kernel<M: Metric, E: Eos, const D: usize>(
+    metric: M,
+    eos: E,
+    scene: &Scene,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
     match scene.kernel.kind {
-        KernelKind::M4 => by_dissipation::<M, CubicSpline, E, D>(metric, CubicSpline, eos, scene, opts),
-        KernelKind::M6 => by_dissipation::<M, QuinticSpline, E, D>(metric, QuinticSpline, eos, scene, opts),
+        KernelKind::M4 => {
+            by_dissipation::<M, CubicSpline, E, D>(metric, CubicSpline, eos, scene, opts)
+        }
+        KernelKind::M6 => {
+            by_dissipation::<M, QuinticSpline, E, D>(metric, QuinticSpline, eos, scene, opts)
+        }
     }
 }
 
@@ -125,8 +181,12 @@ fn by_dissipation<M: Metric, K: Kernel, E: Eos, const D: usize>(
 ) -> Result<RunSummary, RunError> {
     match (scene.effects.viscosity, scene.effects.conductivity) {
         (false, _) => run_fluid::<M, K, E, Ideal, D>(metric, kernel, eos, scene, opts),
-        (true, false) => run_fluid::<M, K, E, Dissipation<true, false>, D>(metric, kernel, eos, scene, opts),
-        (true, true) => run_fluid::<M, K, E, Dissipation<true, true>, D>(metric, kernel, eos, scene, opts),
+        (true, false) => {
+            run_fluid::<M, K, E, Dissipation<true, false>, D>(metric, kernel, eos, scene, opts)
+        }
+        (true, true) => {
+            run_fluid::<M, K, E, Dissipation<true, true>, D>(metric, kernel, eos, scene, opts)
+        }
     }
 }
 
@@ -163,8 +223,13 @@ fn sph_params(scene: &Scene, kind: KernelKind, d: usize) -> SphParams {
 fn domain<const D: usize>(scene: &Scene) -> BoxDomain<D> {
     let dom = &scene.domain;
     if dom.lo.len() == D && dom.hi.len() == D {
-        let periodic: [bool; D] = core::array::from_fn(|k| dom.periodic.get(k).copied().unwrap_or(false));
-        BoxDomain::new(core::array::from_fn(|k| dom.lo[k]), core::array::from_fn(|k| dom.hi[k]), periodic)
+        let periodic: [bool; D] =
+            core::array::from_fn(|k| dom.periodic.get(k).copied().unwrap_or(false));
+        BoxDomain::new(
+            core::array::from_fn(|k| dom.lo[k]),
+            core::array::from_fn(|k| dom.hi[k]),
+            periodic,
+        )
     } else {
         BoxDomain::open()
     }
@@ -197,7 +262,9 @@ fn from_snapshot(scene: &Scene, path: &str) -> Result<Start, RunError> {
         )));
     }
     if snap.is_empty() {
-        return Err(RunError::Input(format!("{path}: the snapshot holds no particles")));
+        return Err(RunError::Input(format!(
+            "{path}: the snapshot holds no particles"
+        )));
     }
     let n = snap.len();
     let mut state = State::zeros(n);
@@ -239,7 +306,11 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
             let (seeds, spacing) = generate(scene, D)?;
             let n = seeds.len();
             let start = Start {
-                t: if let SpacetimeSpec::Flrw { t0, .. } = scene.spacetime { t0 } else { 0.0 },
+                t: if let SpacetimeSpec::Flrw { t0, .. } = scene.spacetime {
+                    t0
+                } else {
+                    0.0
+                },
                 step: 0,
                 state: State::zeros(n),
                 nu: seeds.iter().map(|s| s.nu).collect(),
@@ -250,7 +321,9 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
         }
     };
     let h0 = params.eta * spacing.unwrap_or(1.0);
-    let mut sys = Sph::<M, K, E, Dm, D>::new(metric, kernel, eos, params, dom, start.nu.clone(), h0).map_err(|e| RunError::Setup(e.to_string()))?;
+    let mut sys =
+        Sph::<M, K, E, Dm, D>::new(metric, kernel, eos, params, dom, start.nu.clone(), h0)
+            .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut st = start.state;
     if let Some(seeds) = seeds {
         init_fluid(&mut sys, &mut st, &seeds, start.t, scene)?;
@@ -259,11 +332,26 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
         sys.derived.h = h;
         sys.derived.p_guess = p;
     }
-    let mut step_fn = |sys: &mut Sph<M, K, E, Dm, D>, t: f64, dt: f64, st: &mut State, ws: &mut Workspace<State>| -> Result<(), StepError<grsph_sph_gr::SphError>> {
+    let mut step_fn = |sys: &mut Sph<M, K, E, Dm, D>,
+                       t: f64,
+                       dt: f64,
+                       st: &mut State,
+                       ws: &mut Workspace<State>|
+     -> Result<(), StepError<grsph_sph_gr::SphError>> {
         let r = match scene.integrator.kind {
             IntegratorKind::SspRk2 => ssp_rk2(sys, t, dt, st, ws),
             IntegratorKind::SspRk3 => ssp_rk3(sys, t, dt, st, ws),
-            IntegratorKind::Leapfrog => leapfrog(sys, t, dt, st, ws, &LeapfrogParams { implicit: false, ..LeapfrogParams::default() }),
+            IntegratorKind::Leapfrog => leapfrog(
+                sys,
+                t,
+                dt,
+                st,
+                ws,
+                &LeapfrogParams {
+                    implicit: false,
+                    ..LeapfrogParams::default()
+                },
+            ),
         };
         sys.wrap_positions(st);
         r
@@ -284,7 +372,10 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
         |sys, st| fluid_snapshot(sys, st),
         |sys, _, _| {
             let d = &sys.derived;
-            let (lo, hi) = d.lorentz.iter().fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
+            let (lo, hi) = d
+                .lorentz
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
             (lo, hi, d.con2prim_iterations)
         },
     )
@@ -319,7 +410,8 @@ fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize
         check_particle(&sys.metric, &ev, a)?;
     }
     sys.wrap_positions(st);
-    sys.density(st).map_err(|e| RunError::Setup(e.to_string()))?;
+    sys.density(st)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
     for (a, s) in seeds.iter().enumerate() {
         let ev = [t, st.x[0][a], st.x[1][a], st.x[2][a]];
         let split = sys.metric.split(&ev);
@@ -360,13 +452,22 @@ fn check_particle<M: Metric>(metric: &M, ev: &[f64; 4], a: usize) -> Result<(), 
     Ok(())
 }
 
-fn fluid_snapshot<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(sys: &Sph<M, K, E, Dm, D>, st: &State) -> Snapshot {
+fn fluid_snapshot<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(
+    sys: &Sph<M, K, E, Dm, D>,
+    st: &State,
+) -> Snapshot {
     let d = &sys.derived;
     let n = st.len();
     Snapshot {
-        x: (0..n).map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]]).collect(),
-        v: (0..n).map(|a| [d.v_up[0][a], d.v_up[1][a], d.v_up[2][a]]).collect(),
-        s: (0..n).map(|a| [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]]).collect(),
+        x: (0..n)
+            .map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]])
+            .collect(),
+        v: (0..n)
+            .map(|a| [d.v_up[0][a], d.v_up[1][a], d.v_up[2][a]])
+            .collect(),
+        s: (0..n)
+            .map(|a| [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]])
+            .collect(),
         nu: sys.nu.clone(),
         n_comp: d.n_comp.clone(),
         n: d.n.clone(),
@@ -381,7 +482,11 @@ fn fluid_snapshot<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: u
 }
 
 /// Dust: geodesic motion only, no neighbour search and no pair loop.
-fn run_dust<M: Metric>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+fn run_dust<M: Metric>(
+    metric: M,
+    scene: &Scene,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
     let passes = ActivePasses {
         gravity: !M::IS_FLAT,
         dtg: !M::IS_STATIC,
@@ -392,7 +497,13 @@ fn run_dust<M: Metric>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<Ru
         ParticlesSpec::Geodesics { list, orbits } => {
             let mut xs: Vec<([f64; 3], [f64; 3])> = list.iter().map(|g| (g.x, g.u)).collect();
             for o in orbits {
-                xs.push(orbit_initial(&scene.spacetime, &metric, o.radius, o.sense, o.omega_factor)?);
+                xs.push(orbit_initial(
+                    &scene.spacetime,
+                    &metric,
+                    o.radius,
+                    o.sense,
+                    o.omega_factor,
+                )?);
             }
             let n = xs.len();
             let mut state = State::zeros(n);
@@ -420,7 +531,12 @@ fn run_dust<M: Metric>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<Ru
     // Dust has no solver guesses; checkpoints carry zeros so that they stay restartable.
     let n_dust = st.len();
     let nu = start.nu.clone();
-    let mut step_fn = |sys: &mut Geodesics<M>, t: f64, dt: f64, st: &mut State, ws: &mut Workspace<State>| match scene.integrator.kind {
+    let mut step_fn = |sys: &mut Geodesics<M>,
+                       t: f64,
+                       dt: f64,
+                       st: &mut State,
+                       ws: &mut Workspace<State>| match scene.integrator.kind
+    {
         IntegratorKind::SspRk2 => ssp_rk2(sys, t, dt, st, ws),
         IntegratorKind::SspRk3 => ssp_rk3(sys, t, dt, st, ws),
         IntegratorKind::Leapfrog => leapfrog(sys, t, dt, st, ws, &LeapfrogParams::default()),
@@ -445,9 +561,13 @@ fn run_dust<M: Metric>(metric: M, scene: &Scene, opts: &RunOptions) -> Result<Ru
         |_, st| {
             let n = st.len();
             Snapshot {
-                x: (0..n).map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]]).collect(),
+                x: (0..n)
+                    .map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]])
+                    .collect(),
                 v: vec![[0.0; 3]; n],
-                s: (0..n).map(|a| [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]]).collect(),
+                s: (0..n)
+                    .map(|a| [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]])
+                    .collect(),
                 nu: nu.clone(),
                 n_comp: vec![0.0; n],
                 n: vec![0.0; n],
@@ -491,16 +611,27 @@ fn dust_energy<M: Metric>(metric: &M, ev: &[f64; 4], s: &[f64; 3]) -> f64 {
         }
     }
     let w = (1.0 + (0..3).map(|i| s_up[i] * s[i]).sum::<f64>()).sqrt();
-    let vs: f64 = (0..3).map(|i| (split.alpha * s_up[i] / w - split.beta_up[i]) * s[i]).sum();
+    let vs: f64 = (0..3)
+        .map(|i| (split.alpha * s_up[i] / w - split.beta_up[i]) * s[i])
+        .sum();
     vs + split.alpha / w
 }
 
 /// Position on +x and covariant velocity U_i of an equatorial orbit of Boyer-Lindquist (areal)
 /// radius r with angular velocity omega_factor times the circular one (Bardeen, Press &
 /// Teukolsky 1972, eq. 2.16): u^mu = u^t (1, 0, Omega x0, 0), U_i = g_{i mu} u^mu.
-fn orbit_initial<M: Metric>(spec: &SpacetimeSpec, metric: &M, r: f64, sense: Sense, factor: f64) -> Result<([f64; 3], [f64; 3]), RunError> {
+fn orbit_initial<M: Metric>(
+    spec: &SpacetimeSpec,
+    metric: &M,
+    r: f64,
+    sense: Sense,
+    factor: f64,
+) -> Result<([f64; 3], [f64; 3]), RunError> {
     let (m, a, x0) = match *spec {
-        SpacetimeSpec::KerrSchild { mass, spin } | SpacetimeSpec::KerrBoyerLindquist { mass, spin } => (mass, spin, (r * r + spin * spin).sqrt()),
+        SpacetimeSpec::KerrSchild { mass, spin }
+        | SpacetimeSpec::KerrBoyerLindquist { mass, spin } => {
+            (mass, spin, (r * r + spin * spin).sqrt())
+        }
         SpacetimeSpec::SchwarzschildIsotropic { mass } => {
             let iso = SchwarzschildIsotropic::new(mass).map_err(param)?;
             (mass, 0.0, iso.isotropic_radius(r))
@@ -517,7 +648,9 @@ fn orbit_initial<M: Metric>(spec: &SpacetimeSpec, metric: &M, r: f64, sense: Sen
     let vy = omega * x0;
     let norm = -(g[0][0] + 2.0 * vy * g[0][2] + vy * vy * g[2][2]);
     if !(norm > 0.0) {
-        return Err(RunError::Setup(format!("orbit at r = {r}: Omega = {omega} is not timelike there")));
+        return Err(RunError::Setup(format!(
+            "orbit at r = {r}: Omega = {omega} is not timelike there"
+        )));
     }
     let ut = 1.0 / norm.sqrt();
     let u_up = [ut, 0.0, ut * vy, 0.0];
@@ -544,7 +677,13 @@ fn time_loop<S, Step>(
     mut stats: impl FnMut(&S, f64, &State) -> (f64, f64, u64),
 ) -> Result<RunSummary, RunError>
 where
-    Step: FnMut(&mut S, f64, f64, &mut State, &mut Workspace<State>) -> Result<(), StepError<grsph_sph_gr::SphError>>,
+    Step: FnMut(
+        &mut S,
+        f64,
+        f64,
+        &mut State,
+        &mut Workspace<State>,
+    ) -> Result<(), StepError<grsph_sph_gr::SphError>>,
 {
     // The output folder is created only once the initial conditions are valid, so a rejected
     // scene leaves nothing behind.
@@ -593,11 +732,22 @@ where
         let max_reached = opts.max_steps.is_some_and(|m| step_no >= m);
         let done = t >= t_end * (1.0 - 1e-14);
         let (h_guess, p_guess) = guesses(sys);
-        rhs(sys, t, st, &mut rates).map_err(|e| RunError::Physics { t, step: step_no, message: e.to_string() })?;
+        rhs(sys, t, st, &mut rates).map_err(|e| RunError::Physics {
+            t,
+            step: step_no,
+            message: e.to_string(),
+        })?;
         let snap = finish_snapshot(snapshot(sys, st), t, step_no);
-        if t >= next_out * (1.0 - 1e-12) || (done && every.is_finite()) || step_no == step_start && step_start == 0 {
-            let path = out.join(format!("snapshot_{:05}.h5", snapshots.len() + usize::from(step_start > 0) * 100_000));
-            snap.write(&path).map_err(|e| RunError::Output(e.to_string()))?;
+        if t >= next_out * (1.0 - 1e-12)
+            || (done && every.is_finite())
+            || step_no == step_start && step_start == 0
+        {
+            let path = out.join(format!(
+                "snapshot_{:05}.h5",
+                snapshots.len() + usize::from(step_start > 0) * 100_000
+            ));
+            snap.write(&path)
+                .map_err(|e| RunError::Output(e.to_string()))?;
             snapshots.push(path);
             while next_out <= t * (1.0 + 1e-12) {
                 next_out += every;
@@ -607,16 +757,27 @@ where
             let mut cp = snap.clone();
             cp.h_guess = Some(h_guess);
             cp.p_guess = Some(p_guess);
-            cp.write(&checkpoint).map_err(|e| RunError::Output(e.to_string()))?;
+            cp.write(&checkpoint)
+                .map_err(|e| RunError::Output(e.to_string()))?;
             interrupted = !done;
             break;
         }
         let dt = dt_of(sys, &rates).min(t_end - t).min(next_out - t);
-        let mut row = diagnostics_row(&snap, t, dt, nu_total(sys, &snap), wall.elapsed().as_secs_f64());
+        let mut row = diagnostics_row(
+            &snap,
+            t,
+            dt,
+            nu_total(sys, &snap),
+            wall.elapsed().as_secs_f64(),
+        );
         (row.w_min, row.w_max, row.con2prim_iterations) = stats(sys, t, st);
         diag.row(&row)
             .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
-        step(sys, t, dt, st, &mut ws).map_err(|e| RunError::Physics { t, step: step_no, message: e.to_string() })?;
+        step(sys, t, dt, st, &mut ws).map_err(|e| RunError::Physics {
+            t,
+            step: step_no,
+            message: e.to_string(),
+        })?;
         t += dt;
         step_no += 1;
         if let Some(b) = &bar {
@@ -663,7 +824,10 @@ fn progress_bar(enabled: bool, t0: f64, t1: f64) -> Option<indicatif::ProgressBa
     if !enabled || t1 <= t0 {
         return None;
     }
-    let bar = indicatif::ProgressBar::with_draw_target(Some(1000), indicatif::ProgressDrawTarget::stderr());
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(1000),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
     bar.set_style(
         indicatif::ProgressStyle::with_template("{bar:30} {percent:>3}% {msg} (eta {eta})")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),

@@ -31,7 +31,10 @@ pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunE
             let a_left = (interface - dom.lo[0]) / *count_left as f64;
             let nu = left.n * a_left.powi(d as i32);
             let mut seeds = Vec::new();
-            for (state, x0, x1, forward) in [(left, dom.lo[0], *interface, false), (right, *interface, dom.hi[0], true)] {
+            for (state, x0, x1, forward) in [
+                (left, dom.lo[0], *interface, false),
+                (right, *interface, dom.hi[0], true),
+            ] {
                 let nominal = (nu / state.n).powf(1.0 / d as f64);
                 let mut trans: Vec<(f64, f64, usize)> = Vec::new();
                 for k in 1..d {
@@ -45,7 +48,11 @@ pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunE
                 for i in 0..nx {
                     // Rows are laid from the interface outwards so both sides meet it at half a
                     // spacing.
-                    let x = if forward { x0 + (i as f64 + 0.5) * ax } else { x1 - (i as f64 + 0.5) * ax };
+                    let x = if forward {
+                        x0 + (i as f64 + 0.5) * ax
+                    } else {
+                        x1 - (i as f64 + 0.5) * ax
+                    };
                     for_each_transverse(&trans, |yz| {
                         seeds.push(Seed {
                             x: [x, yz[0], yz[1]],
@@ -63,14 +70,15 @@ pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunE
             state,
             perturbation,
         } => {
-            let mut seeds = lattice_points(dom.lo.as_slice(), dom.hi.as_slice(), d, *spacing, *lattice)
-                .into_iter()
-                .map(|x| Seed {
-                    x,
-                    nu: state.n * spacing.powi(d as i32),
-                    state: *state,
-                })
-                .collect::<Vec<_>>();
+            let mut seeds =
+                lattice_points(dom.lo.as_slice(), dom.hi.as_slice(), d, *spacing, *lattice)
+                    .into_iter()
+                    .map(|x| Seed {
+                        x,
+                        nu: state.n * spacing.powi(d as i32),
+                        state: *state,
+                    })
+                    .collect::<Vec<_>>();
             for s in &mut seeds {
                 for k in 0..d {
                     s.x[k] += perturbation * spacing * (2.0 * rng.random::<f64>() - 1.0);
@@ -84,27 +92,43 @@ pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunE
             p_blast,
             radius,
             center,
-        } => lattice_points(dom.lo.as_slice(), dom.hi.as_slice(), d, *spacing, Lattice::Cubic)
-            .into_iter()
-            .map(|x| {
-                let r2: f64 = (0..d).map(|k| (x[k] - center[k]).powi(2)).sum();
-                let p = if r2 < radius * radius { *p_blast } else { ambient.p };
-                Seed {
-                    x,
-                    nu: ambient.n * spacing.powi(d as i32),
-                    state: FluidState { p, ..*ambient },
-                }
-            })
-            .collect(),
+        } => lattice_points(
+            dom.lo.as_slice(),
+            dom.hi.as_slice(),
+            d,
+            *spacing,
+            Lattice::Cubic,
+        )
+        .into_iter()
+        .map(|x| {
+            let r2: f64 = (0..d).map(|k| (x[k] - center[k]).powi(2)).sum();
+            let p = if r2 < radius * radius {
+                *p_blast
+            } else {
+                ambient.p
+            };
+            Seed {
+                x,
+                nu: ambient.n * spacing.powi(d as i32),
+                state: FluidState { p, ..*ambient },
+            }
+        })
+        .collect(),
         ParticlesSpec::Geodesics { .. } | ParticlesSpec::FromSnapshot { .. } => {
             unreachable!("handled by the dust and restart paths")
         }
     };
     if seeds.is_empty() {
-        return Err(RunError::Setup("the particle generator produced no particles (empty particle set)".into()));
+        return Err(RunError::Setup(
+            "the particle generator produced no particles (empty particle set)".into(),
+        ));
     }
     let spacing = match &scene.particles {
-        ParticlesSpec::Riemann { interface, count_left, .. } => (interface - dom.lo[0]) / *count_left as f64,
+        ParticlesSpec::Riemann {
+            interface,
+            count_left,
+            ..
+        } => (interface - dom.lo[0]) / *count_left as f64,
         ParticlesSpec::Uniform { spacing, .. } | ParticlesSpec::Blast { spacing, .. } => *spacing,
         _ => 1.0,
     };
@@ -122,7 +146,10 @@ fn for_each_transverse(trans: &[(f64, f64, usize)], mut f: impl FnMut([f64; 2]))
         _ => {
             for j in 0..trans[0].2 {
                 for k in 0..trans[1].2 {
-                    f([trans[0].0 + (j as f64 + 0.5) * trans[0].1, trans[1].0 + (k as f64 + 0.5) * trans[1].1]);
+                    f([
+                        trans[0].0 + (j as f64 + 0.5) * trans[0].1,
+                        trans[1].0 + (k as f64 + 0.5) * trans[1].1,
+                    ]);
                 }
             }
         }
@@ -132,7 +159,9 @@ fn for_each_transverse(trans: &[(f64, f64, usize)], mut f: impl FnMut([f64; 2]))
 /// Cell-centred lattice points filling [lo, hi) in the first `d` axes. Hexagonal: every other
 /// row (along the second axis) and layer is shifted by half a spacing along x.
 fn lattice_points(lo: &[f64], hi: &[f64], d: usize, a: f64, lattice: Lattice) -> Vec<[f64; 3]> {
-    let counts: Vec<usize> = (0..d).map(|k| ((hi[k] - lo[k]) / a).floor() as usize).collect();
+    let counts: Vec<usize> = (0..d)
+        .map(|k| ((hi[k] - lo[k]) / a).floor() as usize)
+        .collect();
     let mut out = Vec::new();
     let ny = if d > 1 { counts[1] } else { 1 };
     let nz = if d > 2 { counts[2] } else { 1 };
@@ -163,7 +192,12 @@ fn lattice_points(lo: &[f64], hi: &[f64], d: usize, a: f64, lattice: Lattice) ->
 
 /// The Eulerian velocity V^i of a scene velocity at event `x`, with its Lorentz factor, or an
 /// error if gamma_ij V^i V^j >= 1 there.
-pub(crate) fn eulerian<M: Metric>(metric: &M, x: &[f64; 4], v: [f64; 3], particle: usize) -> Result<([f64; 3], f64), RunError> {
+pub(crate) fn eulerian<M: Metric>(
+    metric: &M,
+    x: &[f64; 4],
+    v: [f64; 3],
+    particle: usize,
+) -> Result<([f64; 3], f64), RunError> {
     let split = metric.split(x);
     let mut v2 = 0.0;
     for i in 0..3 {

@@ -51,26 +51,44 @@ right = {{ n = 0.5, p = 0.2 }}
 }
 
 #[test]
-fn every_builtin_scene_validates() {
+fn every_builtin_scene_validates_and_its_passes_resolve_as_compiled() {
     for (name, text) in grsph::scenes::BUILTIN {
         let s = Scene::from_toml(text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(&s.name, name, "scene name matches its key");
+        let summary =
+            run(&s, &opts(&tmp(name), text, Some(1))).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(summary.passes, grsph::run::resolve_passes(&s), "{name}");
     }
 }
 
 #[test]
 fn passes_that_are_off_never_run() {
     // Minimal: Minkowski, no dissipation.
-    let text = tube("[spacetime]\nkind = \"minkowski\"", "[effects]\nviscosity = false\nconductivity = false");
+    let text = tube(
+        "[spacetime]\nkind = \"minkowski\"",
+        "[effects]\nviscosity = false\nconductivity = false",
+    );
     let scene = Scene::from_toml(&text, "tube").unwrap();
     let before = counts();
     let s = run(&scene, &opts(&tmp("minimal"), &text, Some(5))).unwrap();
     let c = counts();
-    assert!(c.density > before.density && c.pair_loop > before.pair_loop, "hydro ran");
-    assert_eq!(c.gravity, before.gravity, "no gravity source terms on Minkowski");
+    assert!(
+        c.density > before.density && c.pair_loop > before.pair_loop,
+        "hydro ran"
+    );
+    assert_eq!(
+        c.gravity, before.gravity,
+        "no gravity source terms on Minkowski"
+    );
     assert_eq!(c.dtg, before.dtg, "no d_t g term on a static spacetime");
-    assert_eq!(c.viscosity, before.viscosity, "no viscosity when switched off");
-    assert_eq!(c.conductivity, before.conductivity, "no conductivity when switched off");
+    assert_eq!(
+        c.viscosity, before.viscosity,
+        "no viscosity when switched off"
+    );
+    assert_eq!(
+        c.conductivity, before.conductivity,
+        "no conductivity when switched off"
+    );
     assert_eq!(s.passes.to_string(), "neighbour_search,pair_loop,grad_h");
 
     // FLRW with dissipation: every pass runs.
@@ -79,7 +97,12 @@ fn passes_that_are_off_never_run() {
     let before = counts();
     run(&scene, &opts(&tmp("full"), &text, Some(3))).unwrap();
     let c = counts();
-    assert!(c.gravity > before.gravity && c.dtg > before.dtg && c.viscosity > before.viscosity && c.conductivity > before.conductivity);
+    assert!(
+        c.gravity > before.gravity
+            && c.dtg > before.dtg
+            && c.viscosity > before.viscosity
+            && c.conductivity > before.conductivity
+    );
 
     // Dust: no neighbour search and no pair loop at all.
     let text = grsph::scenes::builtin("circular_orbit_kerr").unwrap();
@@ -88,7 +111,11 @@ fn passes_that_are_off_never_run() {
     let s = run(&scene, &opts(&tmp("dust"), text, Some(20))).unwrap();
     let c = counts();
     assert!(c.geodesic > before.geodesic && c.gravity > before.gravity);
-    assert_eq!((c.density, c.pair_loop), (before.density, before.pair_loop), "dust needs no neighbours");
+    assert_eq!(
+        (c.density, c.pair_loop),
+        (before.density, before.pair_loop),
+        "dust needs no neighbours"
+    );
     assert_eq!(s.passes.to_string(), "gravity");
 }
 
@@ -98,7 +125,8 @@ fn read_all(path: &Path) -> Snapshot {
 
 #[test]
 fn checkpoint_restart_is_bitwise_identical() {
-    let text = tube("[spacetime]\nkind = \"minkowski\"", "").replace("end_time = 0.05", "end_time = 1.0");
+    let text =
+        tube("[spacetime]\nkind = \"minkowski\"", "").replace("end_time = 0.05", "end_time = 1.0");
     let scene = Scene::from_toml(&text, "tube").unwrap();
     let straight = tmp("straight");
     run(&scene, &opts(&straight, &text, Some(40))).unwrap();
@@ -109,14 +137,24 @@ fn checkpoint_restart_is_bitwise_identical() {
         "[particles]\nkind = \"riemann\"\ninterface = 0.5\ncount_left = 100\nleft = { n = 1.0, p = 1.0 }\nright = { n = 0.5, p = 0.2 }",
         &format!("[particles]\nkind = \"from_snapshot\"\npath = \"{}\"", cp.display()),
     );
-    assert_ne!(restart_text, text, "the restart scene replaces the generator");
+    assert_ne!(
+        restart_text, text,
+        "the restart scene replaces the generator"
+    );
     let restart = Scene::from_toml(&restart_text, "restart").unwrap();
     let resumed = tmp("resumed");
     run(&restart, &opts(&resumed, &restart_text, Some(40))).unwrap();
-    let (a, b) = (read_all(&straight.join("checkpoint.h5")), read_all(&resumed.join("checkpoint.h5")));
+    let (a, b) = (
+        read_all(&straight.join("checkpoint.h5")),
+        read_all(&resumed.join("checkpoint.h5")),
+    );
     assert_eq!(a.step, 40);
     assert_eq!(a.time.to_bits(), b.time.to_bits());
-    assert_eq!((a.x.clone(), a.s.clone(), a.e.clone(), a.alpha_av.clone()), (b.x, b.s, b.e, b.alpha_av), "state differs after restart");
+    assert_eq!(
+        (a.x.clone(), a.s.clone(), a.e.clone(), a.alpha_av.clone()),
+        (b.x, b.s, b.e, b.alpha_av),
+        "state differs after restart"
+    );
     assert_eq!(a.h_guess, b.h_guess);
 }
 
@@ -147,7 +185,11 @@ print("ok", n)
         snap.display(),
         read_all(snap).nu.iter().sum::<f64>()
     );
-    let out = Command::new("python3").arg("-c").arg(&script).output().expect("python3 runs (installed by .ci/run)");
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .expect("python3 runs (installed by .ci/run)");
     assert!(
         out.status.success(),
         "h5py check failed: {}{}",
@@ -158,8 +200,14 @@ print("ok", n)
 
 /// Runs the binary and returns (exit code, stderr).
 fn grsph(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_grsph")).args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout))
+    let out = Command::new(env!("CARGO_BIN_EXE_grsph"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout),
+    )
 }
 
 /// Writes `text` to a scene file and checks that `grsph run` fails naming each of `needles`,
@@ -170,25 +218,62 @@ fn rejects(tag: &str, text: &str, needles: &[&str]) {
     let file = dir.join(format!("{tag}.toml"));
     std::fs::write(&file, text).unwrap();
     let out = dir.join("out");
-    let (code, msg) = grsph(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (code, msg) = grsph(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 2, "{tag}: exit code, message: {msg}");
     assert!(!msg.contains("panicked"), "{tag}: panicked: {msg}");
     for n in needles {
         assert!(msg.contains(n), "{tag}: message lacks {n:?}: {msg}");
     }
-    assert!(!out.exists(), "{tag}: partial output left in {}", out.display());
+    assert!(
+        !out.exists(),
+        "{tag}: partial output left in {}",
+        out.display()
+    );
 }
 
 #[test]
 fn bad_input_gets_a_clear_error_and_no_output() {
     let good = tube("[spacetime]\nkind = \"minkowski\"", "");
-    rejects("unknown_key", &good.replace("end_time = 0.05", "end_time = 0.05\nend_tme = 1.0"), &["unknown_key.toml", "end_tme"]);
-    rejects("wrong_type", &good.replace("end_time = 0.05", "end_time = \"soon\""), &["wrong_type.toml", "end_time"]);
-    rejects("negative_density", &good.replace("n = 0.5", "n = -0.5"), &["particles.right.n", "-0.5"]);
-    rejects("zero_pressure", &good.replace("p = 0.2", "p = 0.0"), &["particles.right.p", "0"]);
-    rejects("superluminal", &good.replace("p = 0.2 }", "p = 0.2, v = [1.0, 0.0, 0.0] }"), &["particles.right.v", "1.0"]);
-    rejects("gamma", &good.replace("gamma = 1.4", "gamma = 2.5"), &["eos.gamma", "2.5"]);
-    rejects("empty", &good.replace("count_left = 100", "count_left = 0"), &["particles.count_left", "empty"]);
+    rejects(
+        "unknown_key",
+        &good.replace("end_time = 0.05", "end_time = 0.05\nend_tme = 1.0"),
+        &["unknown_key.toml", "end_tme"],
+    );
+    rejects(
+        "wrong_type",
+        &good.replace("end_time = 0.05", "end_time = \"soon\""),
+        &["wrong_type.toml", "end_time"],
+    );
+    rejects(
+        "negative_density",
+        &good.replace("n = 0.5", "n = -0.5"),
+        &["particles.right.n", "-0.5"],
+    );
+    rejects(
+        "zero_pressure",
+        &good.replace("p = 0.2", "p = 0.0"),
+        &["particles.right.p", "0"],
+    );
+    rejects(
+        "superluminal",
+        &good.replace("p = 0.2 }", "p = 0.2, v = [1.0, 0.0, 0.0] }"),
+        &["particles.right.v", "1.0"],
+    );
+    rejects(
+        "gamma",
+        &good.replace("gamma = 1.4", "gamma = 2.5"),
+        &["eos.gamma", "2.5"],
+    );
+    rejects(
+        "empty",
+        &good.replace("count_left = 100", "count_left = 0"),
+        &["particles.count_left", "empty"],
+    );
     let horizon = r#"
 name = "plunge"
 dimension = 3
@@ -203,10 +288,17 @@ kind = "dust"
 kind = "geodesics"
 list = [{ x = [1.2, 0.0, 0.0], u = [0.0, 0.0, 0.0] }]
 "#;
-    rejects("inside_horizon", horizon, &["particle 0", "inside the horizon", "1.2"]);
+    rejects(
+        "inside_horizon",
+        horizon,
+        &["particle 0", "inside the horizon", "1.2"],
+    );
     let (code, msg) = grsph(&["run", "/nonexistent/scene.toml"]);
     assert_eq!(code, 2);
-    assert!(msg.contains("/nonexistent/scene.toml") && msg.contains("cannot read"), "{msg}");
+    assert!(
+        msg.contains("/nonexistent/scene.toml") && msg.contains("cannot read"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -223,7 +315,10 @@ fn corrupt_or_truncated_snapshots_are_errors() {
     for bad in [&truncated, &garbage] {
         let (code, msg) = grsph(&["info", bad.to_str().unwrap()]);
         assert_eq!(code, 2, "{msg}");
-        assert!(msg.contains(bad.to_str().unwrap()) && !msg.contains("panicked"), "{msg}");
+        assert!(
+            msg.contains(bad.to_str().unwrap()) && !msg.contains("panicked"),
+            "{msg}"
+        );
         let restart = text.replace(
             "[particles]\nkind = \"riemann\"\ninterface = 0.5\ncount_left = 100\nleft = { n = 1.0, p = 1.0 }\nright = { n = 0.5, p = 0.2 }",
             &format!("[particles]\nkind = \"from_snapshot\"\npath = \"{}\"", bad.display()),
@@ -231,14 +326,22 @@ fn corrupt_or_truncated_snapshots_are_errors() {
         let file = dir.join("restart.toml");
         std::fs::write(&file, &restart).unwrap();
         let out = dir.join("restart_out");
-        let (code, msg) = grsph(&["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let (code, msg) = grsph(&[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
         assert_eq!(code, 2, "{msg}");
         assert!(msg.contains(bad.to_str().unwrap()), "{msg}");
         assert!(!out.exists(), "no partial output");
     }
     let (code, msg) = grsph(&["info", s.checkpoint.to_str().unwrap()]);
     assert_eq!(code, 0, "{msg}");
-    assert!(msg.contains("particles") && msg.contains("checkpoint true"), "{msg}");
+    assert!(
+        msg.contains("particles") && msg.contains("checkpoint true"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -266,7 +369,12 @@ fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
     std::fs::write(&file, &text).unwrap();
     let out = dir.join("out");
     let mut child = Command::new(env!("CARGO_BIN_EXE_grsph"))
-        .args(["run", file.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -277,10 +385,17 @@ fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     std::thread::sleep(std::time::Duration::from_millis(300));
-    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(status.success());
     let code = child.wait().unwrap().code();
     assert_eq!(code, Some(130), "interrupted runs exit with 130");
     let cp = read_all(&out.join("checkpoint.h5"));
-    assert!(cp.step > 0 && cp.h_guess.is_some(), "checkpoint written at step {}", cp.step);
+    assert!(
+        cp.step > 0 && cp.h_guess.is_some(),
+        "checkpoint written at step {}",
+        cp.step
+    );
 }

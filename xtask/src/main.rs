@@ -3,7 +3,8 @@
 //! - `ci`: what CI runs: `cargo fmt --check`, `cargo clippy --workspace --all-targets -D warnings`,
 //!   `deny`, then `test`.
 //! - `test`: the whole test suite: unit, integration and property tests of every crate, benches
-//!   compiled and run once in test mode, and doc tests.
+//!   compiled and run once in test mode, and doc tests. Installs the Python h5py package first
+//!   if it is missing (the snapshot test opens a snapshot with it).
 //! - `deny`: `cargo deny check bans licenses sources` (the checks that work offline), installing
 //!   cargo-deny first if it is missing.
 //!
@@ -66,10 +67,22 @@ fn clippy() -> Step {
 }
 
 fn tests() -> Vec<Step> {
-    vec![
+    let mut steps = Vec::new();
+    let have_h5py = Command::new("python3")
+        .args(["-c", "import h5py"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have_h5py {
+        steps.push(Step {
+            program: "python3".to_owned(),
+            args: vec!["-m", "pip", "install", "--quiet", "h5py"],
+        });
+    }
+    steps.extend([
         cargo(&["test", "--workspace", "--all-targets", "--locked"]),
         cargo(&["test", "--workspace", "--doc", "--locked"]),
-    ]
+    ]);
+    steps
 }
 
 fn deny() -> Vec<Step> {

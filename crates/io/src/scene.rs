@@ -92,7 +92,7 @@ impl SpacetimeSpec {
 }
 
 /// The box: corners and periodicity per axis (only the first `dimension` entries are used).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSpec {
     /// Lower corner.
@@ -104,16 +104,6 @@ pub struct DomainSpec {
     /// Periodic axes.
     #[serde(default)]
     pub periodic: Vec<bool>,
-}
-
-impl Default for DomainSpec {
-    fn default() -> Self {
-        Self {
-            lo: Vec::new(),
-            hi: Vec::new(),
-            periodic: Vec::new(),
-        }
-    }
 }
 
 /// Equation of state.
@@ -504,26 +494,42 @@ impl Scene {
             }
         };
         if !(1..=3).contains(&self.dimension) {
-            return Err(bad("dimension", self.dimension.to_string(), "must be 1, 2 or 3"));
+            return Err(bad(
+                "dimension",
+                self.dimension.to_string(),
+                "must be 1, 2 or 3",
+            ));
         }
         pos("end_time", self.end_time)?;
         match self.spacetime {
             SpacetimeSpec::Minkowski => {}
             SpacetimeSpec::SchwarzschildIsotropic { mass } => pos("spacetime.mass", mass)?,
-            SpacetimeSpec::KerrSchild { mass, spin } | SpacetimeSpec::KerrBoyerLindquist { mass, spin } => {
+            SpacetimeSpec::KerrSchild { mass, spin }
+            | SpacetimeSpec::KerrBoyerLindquist { mass, spin } => {
                 pos("spacetime.mass", mass)?;
                 if !(spin.is_finite() && spin.abs() < mass) {
-                    return Err(bad("spacetime.spin", spin.to_string(), "must satisfy |spin| < mass"));
+                    return Err(bad(
+                        "spacetime.spin",
+                        spin.to_string(),
+                        "must satisfy |spin| < mass",
+                    ));
                 }
             }
             SpacetimeSpec::Flrw { t0, exponent } => {
                 pos("spacetime.t0", t0)?;
                 if !exponent.is_finite() {
-                    return Err(bad("spacetime.exponent", exponent.to_string(), "must be finite"));
+                    return Err(bad(
+                        "spacetime.exponent",
+                        exponent.to_string(),
+                        "must be finite",
+                    ));
                 }
             }
         }
-        let curved = !matches!(self.spacetime, SpacetimeSpec::Minkowski | SpacetimeSpec::Flrw { .. });
+        let curved = !matches!(
+            self.spacetime,
+            SpacetimeSpec::Minkowski | SpacetimeSpec::Flrw { .. }
+        );
         if curved && self.dimension != 3 {
             return Err(bad(
                 "dimension",
@@ -533,20 +539,34 @@ impl Scene {
         }
         let d = self.dimension;
         let dom = &self.domain;
-        for (key, len) in [("domain.lo", dom.lo.len()), ("domain.hi", dom.hi.len()), ("domain.periodic", dom.periodic.len())] {
+        for (key, len) in [
+            ("domain.lo", dom.lo.len()),
+            ("domain.hi", dom.hi.len()),
+            ("domain.periodic", dom.periodic.len()),
+        ] {
             if len != 0 && len != d {
-                return Err(bad(key, format!("{len} entries"), "must have one entry per dimension (or be absent)"));
+                return Err(bad(
+                    key,
+                    format!("{len} entries"),
+                    "must have one entry per dimension (or be absent)",
+                ));
             }
         }
-        if dom.periodic.iter().any(|&p| p) {
-            if dom.lo.len() != d || dom.hi.len() != d {
-                return Err(bad("domain.periodic", format!("{:?}", dom.periodic), "periodic axes need domain.lo and domain.hi"));
-            }
+        if dom.periodic.iter().any(|&p| p) && (dom.lo.len() != d || dom.hi.len() != d) {
+            return Err(bad(
+                "domain.periodic",
+                format!("{:?}", dom.periodic),
+                "periodic axes need domain.lo and domain.hi",
+            ));
         }
         if dom.lo.len() == d && dom.hi.len() == d {
             for k in 0..d {
                 if !(dom.lo[k].is_finite() && dom.hi[k].is_finite() && dom.hi[k] > dom.lo[k]) {
-                    return Err(bad(&format!("domain.hi[{k}]"), dom.hi[k].to_string(), "must be finite and above domain.lo"));
+                    return Err(bad(
+                        &format!("domain.hi[{k}]"),
+                        dom.hi[k].to_string(),
+                        "must be finite and above domain.lo",
+                    ));
                 }
             }
         }
@@ -556,7 +576,11 @@ impl Scene {
                 pos("eos.k", k)?;
                 check_gamma(&bad, "eos.gamma", gamma)?;
                 if self.dimension != 3 {
-                    return Err(bad("eos.kind", "polytrope".into(), "the polytropic EOS needs dimension = 3"));
+                    return Err(bad(
+                        "eos.kind",
+                        "polytrope".into(),
+                        "the polytropic EOS needs dimension = 3",
+                    ));
                 }
             }
             EosSpec::Dust => {}
@@ -572,113 +596,233 @@ impl Scene {
             }
             let v2: f64 = s.v.iter().map(|c| c * c).sum();
             if !(v2.is_finite() && v2 < 1.0) {
-                return Err(bad(&format!("{key}.v"), format!("{:?}", s.v), "|v| must be below 1"));
+                return Err(bad(
+                    &format!("{key}.v"),
+                    format!("{:?}", s.v),
+                    "|v| must be below 1",
+                ));
             }
             Ok(())
         };
         match &self.particles {
-            ParticlesSpec::Riemann { interface, count_left, left, right } => {
+            ParticlesSpec::Riemann {
+                interface,
+                count_left,
+                left,
+                right,
+            } => {
                 if dust {
-                    return Err(bad("particles.kind", "riemann".into(), "a Riemann problem needs a fluid EOS, not dust"));
+                    return Err(bad(
+                        "particles.kind",
+                        "riemann".into(),
+                        "a Riemann problem needs a fluid EOS, not dust",
+                    ));
                 }
                 if !interface.is_finite() {
-                    return Err(bad("particles.interface", interface.to_string(), "must be finite"));
+                    return Err(bad(
+                        "particles.interface",
+                        interface.to_string(),
+                        "must be finite",
+                    ));
                 }
                 if *count_left == 0 {
-                    return Err(bad("particles.count_left", "0".into(), "the particle set must not be empty"));
+                    return Err(bad(
+                        "particles.count_left",
+                        "0".into(),
+                        "the particle set must not be empty",
+                    ));
                 }
                 if dom.lo.is_empty() || dom.hi.is_empty() {
-                    return Err(bad("domain", "absent".into(), "a Riemann problem needs domain.lo and domain.hi"));
+                    return Err(bad(
+                        "domain",
+                        "absent".into(),
+                        "a Riemann problem needs domain.lo and domain.hi",
+                    ));
                 }
                 if !(dom.lo[0] < *interface && *interface < dom.hi[0]) {
-                    return Err(bad("particles.interface", interface.to_string(), "must lie inside the domain along x"));
+                    return Err(bad(
+                        "particles.interface",
+                        interface.to_string(),
+                        "must lie inside the domain along x",
+                    ));
                 }
                 state("particles.left", left)?;
                 state("particles.right", right)?;
             }
-            ParticlesSpec::Uniform { spacing, state: s, perturbation, .. } => {
+            ParticlesSpec::Uniform {
+                spacing,
+                state: s,
+                perturbation,
+                ..
+            } => {
                 pos("particles.spacing", *spacing)?;
                 state("particles.state", s)?;
                 if !(perturbation.is_finite() && (0.0..0.5).contains(perturbation)) {
-                    return Err(bad("particles.perturbation", perturbation.to_string(), "must be in [0, 0.5)"));
+                    return Err(bad(
+                        "particles.perturbation",
+                        perturbation.to_string(),
+                        "must be in [0, 0.5)",
+                    ));
                 }
                 if dom.lo.len() != d || dom.hi.len() != d {
-                    return Err(bad("domain", "absent".into(), "a lattice needs domain.lo and domain.hi"));
+                    return Err(bad(
+                        "domain",
+                        "absent".into(),
+                        "a lattice needs domain.lo and domain.hi",
+                    ));
                 }
                 for k in 0..d {
                     if dom.hi[k] - dom.lo[k] < *spacing {
-                        return Err(bad("particles.spacing", spacing.to_string(), "the domain holds no lattice point (empty particle set)"));
+                        return Err(bad(
+                            "particles.spacing",
+                            spacing.to_string(),
+                            "the domain holds no lattice point (empty particle set)",
+                        ));
                     }
                 }
             }
-            ParticlesSpec::Blast { spacing, ambient, p_blast, radius, .. } => {
+            ParticlesSpec::Blast {
+                spacing,
+                ambient,
+                p_blast,
+                radius,
+                ..
+            } => {
                 pos("particles.spacing", *spacing)?;
                 state("particles.ambient", ambient)?;
                 pos("particles.p_blast", *p_blast)?;
                 pos("particles.radius", *radius)?;
                 if dom.lo.len() != d || dom.hi.len() != d {
-                    return Err(bad("domain", "absent".into(), "a lattice needs domain.lo and domain.hi"));
+                    return Err(bad(
+                        "domain",
+                        "absent".into(),
+                        "a lattice needs domain.lo and domain.hi",
+                    ));
                 }
             }
             ParticlesSpec::Geodesics { list, orbits } => {
                 if !dust {
-                    return Err(bad("particles.kind", "geodesics".into(), "test particles need eos.kind = \"dust\""));
+                    return Err(bad(
+                        "particles.kind",
+                        "geodesics".into(),
+                        "test particles need eos.kind = \"dust\"",
+                    ));
                 }
                 if list.is_empty() && orbits.is_empty() {
-                    return Err(bad("particles.list", "[]".into(), "the particle set must not be empty"));
+                    return Err(bad(
+                        "particles.list",
+                        "[]".into(),
+                        "the particle set must not be empty",
+                    ));
                 }
                 for (i, o) in orbits.iter().enumerate() {
                     pos(&format!("particles.orbits[{i}].radius"), o.radius)?;
-                    pos(&format!("particles.orbits[{i}].omega_factor"), o.omega_factor)?;
+                    pos(
+                        &format!("particles.orbits[{i}].omega_factor"),
+                        o.omega_factor,
+                    )?;
                     if !curved {
-                        return Err(bad("particles.orbits", format!("{} entries", orbits.len()), "orbits need a black-hole spacetime"));
+                        return Err(bad(
+                            "particles.orbits",
+                            format!("{} entries", orbits.len()),
+                            "orbits need a black-hole spacetime",
+                        ));
                     }
                 }
                 for (i, g) in list.iter().enumerate() {
                     if !g.x.iter().chain(g.u.iter()).all(|c| c.is_finite()) {
-                        return Err(bad(&format!("particles.list[{i}]"), format!("x = {:?}, u = {:?}", g.x, g.u), "must be finite"));
+                        return Err(bad(
+                            &format!("particles.list[{i}]"),
+                            format!("x = {:?}, u = {:?}", g.x, g.u),
+                            "must be finite",
+                        ));
                     }
                 }
             }
             ParticlesSpec::FromSnapshot { path } => {
                 if path.is_empty() {
-                    return Err(bad("particles.path", "\"\"".into(), "must name a snapshot file"));
+                    return Err(bad(
+                        "particles.path",
+                        "\"\"".into(),
+                        "must name a snapshot file",
+                    ));
                 }
             }
         }
-        if dust && !matches!(self.particles, ParticlesSpec::Geodesics { .. } | ParticlesSpec::FromSnapshot { .. }) {
-            return Err(bad("eos.kind", "dust".into(), "dust needs particles.kind = \"geodesics\""));
+        if dust
+            && !matches!(
+                self.particles,
+                ParticlesSpec::Geodesics { .. } | ParticlesSpec::FromSnapshot { .. }
+            )
+        {
+            return Err(bad(
+                "eos.kind",
+                "dust".into(),
+                "dust needs particles.kind = \"geodesics\"",
+            ));
         }
         let e = &self.effects;
         if e.conductivity && !e.viscosity {
-            return Err(bad("effects.conductivity", "true".into(), "conductivity without viscosity is not supported"));
+            return Err(bad(
+                "effects.conductivity",
+                "true".into(),
+                "conductivity without viscosity is not supported",
+            ));
         }
-        if !(e.alpha_min.is_finite() && e.alpha_min >= 0.0 && e.alpha_max.is_finite() && e.alpha_max >= e.alpha_min) {
-            return Err(bad("effects.alpha_max", e.alpha_max.to_string(), "need 0 <= alpha_min <= alpha_max"));
+        if !(e.alpha_min.is_finite()
+            && e.alpha_min >= 0.0
+            && e.alpha_max.is_finite()
+            && e.alpha_max >= e.alpha_min)
+        {
+            return Err(bad(
+                "effects.alpha_max",
+                e.alpha_max.to_string(),
+                "need 0 <= alpha_min <= alpha_max",
+            ));
         }
         if !(e.decay.is_finite() && e.decay >= 0.0) {
-            return Err(bad("effects.decay", e.decay.to_string(), "must be finite and >= 0"));
+            return Err(bad(
+                "effects.decay",
+                e.decay.to_string(),
+                "must be finite and >= 0",
+            ));
         }
         if !(e.alpha_u.is_finite() && e.alpha_u >= 0.0) {
-            return Err(bad("effects.alpha_u", e.alpha_u.to_string(), "must be finite and >= 0"));
+            return Err(bad(
+                "effects.alpha_u",
+                e.alpha_u.to_string(),
+                "must be finite and >= 0",
+            ));
         }
         let it = &self.integrator;
         pos("integrator.courant", it.courant)?;
         pos("integrator.max_dt", it.max_dt)?;
         if !(it.accel.is_finite() && it.accel >= 0.0) {
-            return Err(bad("integrator.accel", it.accel.to_string(), "must be finite and >= 0"));
+            return Err(bad(
+                "integrator.accel",
+                it.accel.to_string(),
+                "must be finite and >= 0",
+            ));
         }
         if let Some(dt) = it.fixed_dt {
             pos("integrator.fixed_dt", dt)?;
         }
         if !(self.output.every > 0.0) {
-            return Err(bad("output.every", self.output.every.to_string(), "must be > 0"));
+            return Err(bad(
+                "output.every",
+                self.output.every.to_string(),
+                "must be > 0",
+            ));
         }
         Ok(())
     }
 }
 
-fn check_gamma(bad: &impl Fn(&str, String, &str) -> SceneError, key: &str, gamma: f64) -> Result<(), SceneError> {
+fn check_gamma(
+    bad: &impl Fn(&str, String, &str) -> SceneError,
+    key: &str,
+    gamma: f64,
+) -> Result<(), SceneError> {
     if gamma > 1.0 && gamma <= 2.0 {
         Ok(())
     } else {

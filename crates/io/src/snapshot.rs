@@ -121,12 +121,22 @@ impl Snapshot {
         b.set_attr("scene", AttrValue::String(self.scene.clone()));
         b.set_attr("spacetime", AttrValue::String(self.spacetime.clone()));
         b.set_attr("passes", AttrValue::String(self.passes.clone()));
-        b.set_attr("code_version", AttrValue::String(format!("grsph {}", env!("CARGO_PKG_VERSION"))));
+        b.set_attr(
+            "code_version",
+            AttrValue::String(format!("grsph {}", env!("CARGO_PKG_VERSION"))),
+        );
         b.set_attr("units", AttrValue::String(UNITS.to_owned()));
-        b.set_attr("checkpoint", AttrValue::U64(u64::from(self.h_guess.is_some())));
-        b.create_dataset("id").with_u64_data(&self.id).with_shape(&[n]);
+        b.set_attr(
+            "checkpoint",
+            AttrValue::U64(u64::from(self.h_guess.is_some())),
+        );
+        b.create_dataset("id")
+            .with_u64_data(&self.id)
+            .with_shape(&[n]);
         for (name, v) in [("x", &self.x), ("v", &self.v), ("s", &self.s)] {
-            b.create_dataset(name).with_f64_data(&flat3(v)).with_shape(&[n, 3]);
+            b.create_dataset(name)
+                .with_f64_data(&flat3(v))
+                .with_shape(&[n, 3]);
         }
         let scalars: [(&str, &Vec<f64>); 9] = [
             ("nu", &self.nu),
@@ -143,8 +153,12 @@ impl Snapshot {
             b.create_dataset(name).with_f64_data(v).with_shape(&[n]);
         }
         if let (Some(hg), Some(pg)) = (&self.h_guess, &self.p_guess) {
-            b.create_dataset("h_guess").with_f64_data(hg).with_shape(&[n]);
-            b.create_dataset("p_guess").with_f64_data(pg).with_shape(&[n]);
+            b.create_dataset("h_guess")
+                .with_f64_data(hg)
+                .with_shape(&[n]);
+            b.create_dataset("p_guess")
+                .with_f64_data(pg)
+                .with_shape(&[n]);
         }
         let bytes = b.finish().map_err(|e| werr(e.to_string()))?;
         let mut tmp = path.as_os_str().to_owned();
@@ -190,13 +204,23 @@ impl Snapshot {
         };
         let n = num("n_particles")? as usize;
         let read_f64 = |name: &str, len: usize| -> Result<Vec<f64>, SnapshotError> {
-            let ds = h5.dataset(name).map_err(|e| ferr(name, format!("dataset missing or unreadable: {e}")))?;
-            let v = ds.read_f64().map_err(|e| ferr(name, format!("cannot read: {e}")))?;
+            let ds = h5
+                .dataset(name)
+                .map_err(|e| ferr(name, format!("dataset missing or unreadable: {e}")))?;
+            let v = ds
+                .read_f64()
+                .map_err(|e| ferr(name, format!("cannot read: {e}")))?;
             if v.len() != len {
-                return Err(ferr(name, format!("has {} values, expected {len}", v.len())));
+                return Err(ferr(
+                    name,
+                    format!("has {} values, expected {len}", v.len()),
+                ));
             }
             if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(ferr(name, format!("value {} at index {i} is not finite", v[i])));
+                return Err(ferr(
+                    name,
+                    format!("value {} at index {i} is not finite", v[i]),
+                ));
             }
             Ok(v)
         };
@@ -210,7 +234,10 @@ impl Snapshot {
             .read_u64()
             .map_err(|e| ferr("id", format!("cannot read: {e}")))?;
         if ids.len() != n {
-            return Err(ferr("id", format!("has {} values, expected {n}", ids.len())));
+            return Err(ferr(
+                "id",
+                format!("has {} values, expected {n}", ids.len()),
+            ));
         }
         let checkpoint = num("checkpoint")? != 0.0;
         Ok(Snapshot {
@@ -233,8 +260,16 @@ impl Snapshot {
             e: read_f64("e", n)?,
             theta: read_f64("theta", n)?,
             alpha_av: read_f64("alpha_av", n)?,
-            h_guess: if checkpoint { Some(read_f64("h_guess", n)?) } else { None },
-            p_guess: if checkpoint { Some(read_f64("p_guess", n)?) } else { None },
+            h_guess: if checkpoint {
+                Some(read_f64("h_guess", n)?)
+            } else {
+                None
+            },
+            p_guess: if checkpoint {
+                Some(read_f64("p_guess", n)?)
+            } else {
+                None
+            },
         })
     }
 }
