@@ -399,3 +399,81 @@ fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
         cp.step
     );
 }
+
+/// The lattice generators fill the box at the requested density: on a periodic lattice the
+/// summed N of eq. (14) equals n to the kernel's discretisation error (below 1% for M4 with
+/// eta = 1.2; exact density is 1 per spacing^D times nu/spacing^D).
+#[test]
+fn lattice_generators_reproduce_the_requested_density() {
+    for (tag, lattice, d) in [
+        ("cubic2d", "cubic", 2),
+        ("hex2d", "hexagonal", 2),
+        ("cubic3d", "cubic", 3),
+    ] {
+        let dims = |v: f64| vec![format!("{v}"); d].join(", ");
+        let text = format!(
+            r#"
+name = "{tag}"
+dimension = {d}
+end_time = 0.01
+[spacetime]
+kind = "minkowski"
+[domain]
+lo = [{lo}]
+hi = [{hi}]
+periodic = [{per}]
+[eos]
+kind = "ideal_gas"
+gamma = 1.6666666666666667
+[particles]
+kind = "uniform"
+lattice = "{lattice}"
+spacing = 0.0625
+state = {{ n = 2.0, p = 1.0 }}
+"#,
+            lo = dims(0.0),
+            hi = dims(1.0),
+            per = vec!["true"; d].join(", ")
+        );
+        let scene = Scene::from_toml(&text, tag).unwrap();
+        let dir = tmp(tag);
+        let s = run(&scene, &opts(&dir, &text, Some(1))).unwrap();
+        let snap = read_all(&s.snapshots[0]);
+        assert_eq!(snap.len(), 16usize.pow(d as u32), "{tag}: particle count");
+        for a in 0..snap.len() {
+            assert!(
+                (snap.n[a] / 2.0 - 1.0).abs() < 0.01,
+                "{tag}: n = {} at {a}",
+                snap.n[a]
+            );
+        }
+    }
+    // A blast: hot inside the radius, cold outside.
+    let text = r#"
+name = "blast"
+dimension = 2
+end_time = 0.01
+[spacetime]
+kind = "minkowski"
+[domain]
+lo = [0.0, 0.0]
+hi = [1.0, 1.0]
+periodic = [true, true]
+[eos]
+kind = "ideal_gas"
+gamma = 1.4
+[particles]
+kind = "blast"
+spacing = 0.05
+ambient = { n = 1.0, p = 0.01 }
+p_blast = 10.0
+radius = 0.2
+center = [0.5, 0.5, 0.0]
+"#;
+    let scene = Scene::from_toml(text, "blast").unwrap();
+    let s = run(&scene, &opts(&tmp("blast"), text, Some(1))).unwrap();
+    let snap = read_all(&s.snapshots[0]);
+    let hot = snap.p.iter().filter(|&&p| p > 1.0).count();
+    // Lattice points within r = 0.2 of the centre: about pi 0.2^2 / 0.05^2 = 50.
+    assert!((40..=60).contains(&hot), "{hot} hot particles");
+}
