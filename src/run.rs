@@ -338,21 +338,9 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
                        st: &mut State,
                        ws: &mut Workspace<State>|
      -> Result<(), StepError<grsph_sph_gr::SphError>> {
-        let r = match scene.integrator.kind {
-            IntegratorKind::SspRk2 => ssp_rk2(sys, t, dt, st, ws),
-            IntegratorKind::SspRk3 => ssp_rk3(sys, t, dt, st, ws),
-            IntegratorKind::Leapfrog => leapfrog(
-                sys,
-                t,
-                dt,
-                st,
-                ws,
-                &LeapfrogParams {
-                    implicit: false,
-                    ..LeapfrogParams::default()
-                },
-            ),
-        };
+        // Viscosity acts only between approaching pairs, which defeats the implicit leapfrog
+        // iteration: fluids use the explicit kick-drift-kick.
+        let r = integrate_step(scene.integrator.kind, false, sys, t, dt, st, ws);
         sys.wrap_positions(st);
         r
     };
@@ -379,6 +367,33 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
             (lo, hi, d.con2prim_iterations)
         },
     )
+}
+
+/// One step of the scene's integrator.
+fn integrate_step<F: grsph_integrate::Rhs<State>>(
+    kind: IntegratorKind,
+    implicit_leapfrog: bool,
+    f: &mut F,
+    t: f64,
+    dt: f64,
+    st: &mut State,
+    ws: &mut Workspace<State>,
+) -> Result<(), StepError<F::Error>> {
+    match kind {
+        IntegratorKind::SspRk2 => ssp_rk2(f, t, dt, st, ws),
+        IntegratorKind::SspRk3 => ssp_rk3(f, t, dt, st, ws),
+        IntegratorKind::Leapfrog => leapfrog(
+            f,
+            t,
+            dt,
+            st,
+            ws,
+            &LeapfrogParams {
+                implicit: implicit_leapfrog,
+                ..LeapfrogParams::default()
+            },
+        ),
+    }
 }
 
 fn control(scene: &Scene) -> TimestepControl {
@@ -531,16 +546,11 @@ fn run_dust<M: Metric>(
     // Dust has no solver guesses; checkpoints carry zeros so that they stay restartable.
     let n_dust = st.len();
     let nu = start.nu.clone();
-    let mut step_fn = |sys: &mut Geodesics<M>,
-                       t: f64,
-                       dt: f64,
-                       st: &mut State,
-                       ws: &mut Workspace<State>| match scene.integrator.kind
-    {
-        IntegratorKind::SspRk2 => ssp_rk2(sys, t, dt, st, ws),
-        IntegratorKind::SspRk3 => ssp_rk3(sys, t, dt, st, ws),
-        IntegratorKind::Leapfrog => leapfrog(sys, t, dt, st, ws, &LeapfrogParams::default()),
-    };
+    let mut step_fn =
+        |sys: &mut Geodesics<M>, t: f64, dt: f64, st: &mut State, ws: &mut Workspace<State>| {
+            // Geodesic forces are smooth in the momenta: the implicit, symmetric leapfrog applies.
+            integrate_step(scene.integrator.kind, true, sys, t, dt, st, ws)
+        };
     let max_dt = scene.integrator.fixed_dt.unwrap_or(scene.integrator.max_dt);
     time_loop(
         scene,

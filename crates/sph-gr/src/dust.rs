@@ -36,14 +36,7 @@ impl<M: Metric> Geodesics<M> {
         let rates: Vec<Result<Rates, SphError>> = (0..n)
             .into_par_iter()
             .map(|a| {
-                let ev = [t, state.x[0][a], state.x[1][a], state.x[2][a]];
-                self.metric
-                    .check_event(&ev)
-                    .map_err(|source| SphError::Metric {
-                        particle: a,
-                        source,
-                    })?;
-                let m = self.metric.evaluate(&ev);
+                let m = crate::system::evaluate_at(&self.metric, t, state, a)?;
                 let s = [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]];
                 let g = &m.split.gamma_up;
                 let mut s_up = [0.0; 3];

@@ -337,14 +337,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let results: Vec<Result<PrimOut, SphError>> = (0..n)
             .into_par_iter()
             .map(|a| {
-                let ev = [t, state.x[0][a], state.x[1][a], state.x[2][a]];
-                self.metric
-                    .check_event(&ev)
-                    .map_err(|source| SphError::Metric {
-                        particle: a,
-                        source,
-                    })?;
-                let m = self.metric.evaluate(&ev);
+                let m = evaluate_at(&self.metric, t, state, a)?;
                 let cons = Conserved {
                     n_comp: self.derived.n_comp[a],
                     s_dn: [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]],
@@ -620,6 +613,22 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> grsph_i
     fn eval(&mut self, t: f64, y: &State, dydt: &mut State) -> Result<(), SphError> {
         self.rhs(t, y, dydt)
     }
+}
+
+/// The metric at particle `a` of `state` at time `t`, after checking that the event lies in the
+/// spacetime's valid region.
+pub(crate) fn evaluate_at<M: Metric>(
+    metric: &M,
+    t: f64,
+    state: &State,
+    a: usize,
+) -> Result<grsph_metric::MetricEval, SphError> {
+    let ev = [t, state.x[0][a], state.x[1][a], state.x[2][a]];
+    metric.check_event(&ev).map_err(|source| SphError::Metric {
+        particle: a,
+        source,
+    })?;
+    Ok(metric.evaluate(&ev))
 }
 
 fn count_pair_loop<Dm: DissipationModel>() {
