@@ -495,9 +495,16 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 }
             }
             if Dm::CONDUCTIVITY {
+                // Conduction moves rest-frame internal energy. At fixed S, e changes by
+                // du / Theta (eq. 32: e = v^i S_i + (1 + u) / Theta), so the exchange in e
+                // carries 1 / Theta_bar; without it a fast particle would lose W times the
+                // internal energy it is meant to give up.
                 let rho_bar = 0.5 * (d.n[a] * d.enthalpy[a] + d.n[b] * d.enthalpy[b]);
                 let v_u = ((d.p[a] - d.p[b]).abs() / rho_bar).sqrt();
-                y += self.params.dissipation.alpha_u * v_u * (d.u[a] - d.u[b]) / n_bar * f_bar;
+                let theta_bar = 0.5 * (d.theta[a] + d.theta[b]);
+                y += self.params.dissipation.alpha_u * v_u * (d.u[a] - d.u[b])
+                    / (n_bar * theta_bar)
+                    * f_bar;
             }
         }
         PairTerms {
