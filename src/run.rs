@@ -6,7 +6,8 @@
 use crate::setup::{Seed, eulerian, generate};
 use crate::{ActivePasses, RunError};
 use grsph_integrate::{
-    LeapfrogParams, StepError, TimestepControl, Workspace, leapfrog, ssp_rk2, ssp_rk3,
+    LeapfrogParams, StepError, TimestepControl, Workspace, leapfrog_from, ssp_rk2_from,
+    ssp_rk3_from,
 };
 use grsph_io::scene::{EosSpec, IntegratorKind, KernelKind, ParticlesSpec, Sense, SpacetimeSpec};
 use grsph_io::{Diagnostics, DiagnosticsRow, Scene, Snapshot};
@@ -336,11 +337,12 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
                        t: f64,
                        dt: f64,
                        st: &mut State,
-                       ws: &mut Workspace<State>|
+                       ws: &mut Workspace<State>,
+                       k0: &State|
      -> Result<(), StepError<grsph_sph_gr::SphError>> {
         // Viscosity acts only between approaching pairs, which defeats the implicit leapfrog
         // iteration: fluids use the explicit kick-drift-kick.
-        let r = integrate_step(scene.integrator.kind, false, sys, t, dt, st, ws);
+        let r = integrate_step(scene.integrator.kind, false, sys, t, dt, st, ws, k0);
         sys.wrap_positions(st);
         r
     };
@@ -370,6 +372,7 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
 }
 
 /// One step of the scene's integrator.
+#[allow(clippy::too_many_arguments)]
 fn integrate_step<F: grsph_integrate::Rhs<State>>(
     kind: IntegratorKind,
     implicit_leapfrog: bool,
@@ -378,11 +381,14 @@ fn integrate_step<F: grsph_integrate::Rhs<State>>(
     dt: f64,
     st: &mut State,
     ws: &mut Workspace<State>,
+    k0: &State,
 ) -> Result<(), StepError<F::Error>> {
+    // k0 = f(t, st) was evaluated by the time loop (for dt and output): the first stage
+    // reuses it instead of evaluating the same right-hand side again.
     match kind {
-        IntegratorKind::SspRk2 => ssp_rk2(f, t, dt, st, ws),
-        IntegratorKind::SspRk3 => ssp_rk3(f, t, dt, st, ws),
-        IntegratorKind::Leapfrog => leapfrog(
+        IntegratorKind::SspRk2 => ssp_rk2_from(f, t, dt, st, ws, Some(k0)),
+        IntegratorKind::SspRk3 => ssp_rk3_from(f, t, dt, st, ws, Some(k0)),
+        IntegratorKind::Leapfrog => leapfrog_from(
             f,
             t,
             dt,
@@ -392,6 +398,7 @@ fn integrate_step<F: grsph_integrate::Rhs<State>>(
                 implicit: implicit_leapfrog,
                 ..LeapfrogParams::default()
             },
+            Some(k0),
         ),
     }
 }
@@ -546,11 +553,15 @@ fn run_dust<M: Metric>(
     // Dust has no solver guesses; checkpoints carry zeros so that they stay restartable.
     let n_dust = st.len();
     let nu = start.nu.clone();
-    let mut step_fn =
-        |sys: &mut Geodesics<M>, t: f64, dt: f64, st: &mut State, ws: &mut Workspace<State>| {
-            // Geodesic forces are smooth in the momenta: the implicit, symmetric leapfrog applies.
-            integrate_step(scene.integrator.kind, true, sys, t, dt, st, ws)
-        };
+    let mut step_fn = |sys: &mut Geodesics<M>,
+                       t: f64,
+                       dt: f64,
+                       st: &mut State,
+                       ws: &mut Workspace<State>,
+                       k0: &State| {
+        // Geodesic forces are smooth in the momenta: the implicit, symmetric leapfrog applies.
+        integrate_step(scene.integrator.kind, true, sys, t, dt, st, ws, k0)
+    };
     let max_dt = scene.integrator.fixed_dt.unwrap_or(scene.integrator.max_dt);
     time_loop(
         scene,
@@ -693,6 +704,7 @@ where
         f64,
         &mut State,
         &mut Workspace<State>,
+        &State,
     ) -> Result<(), StepError<grsph_sph_gr::SphError>>,
 {
     // The output folder is created only once the initial conditions are valid, so a rejected
@@ -783,7 +795,7 @@ where
         (row.w_min, row.w_max, row.con2prim_iterations) = stats(sys, t, st);
         diag.row(&row)
             .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
-        step(sys, t, dt, st, &mut ws).map_err(|e| RunError::Physics {
+        step(sys, t, dt, st, &mut ws, &rates).map_err(|e| RunError::Physics {
             t,
             step: step_no,
             message: e.to_string(),

@@ -98,12 +98,42 @@ pub fn ssp_rk2<S: OdeState, F: Rhs<S>>(
     y: &mut S,
     ws: &mut Workspace<S>,
 ) -> Result<(), StepError<F::Error>> {
-    f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
-    ws.y1.clone_from(y);
-    ws.y1.axpy(dt, &ws.k);
+    ssp_rk2_from(f, t, dt, y, ws, None)
+}
+
+/// As [`ssp_rk2`], reusing `k0` = f(t, y) when the caller has it (saves one evaluation).
+pub fn ssp_rk2_from<S: OdeState, F: Rhs<S>>(
+    f: &mut F,
+    t: f64,
+    dt: f64,
+    y: &mut S,
+    ws: &mut Workspace<S>,
+    k0: Option<&S>,
+) -> Result<(), StepError<F::Error>> {
+    first_stage(f, t, dt, y, ws, k0)?;
     f.eval(t + dt, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
     ws.y1.axpy(dt, &ws.k);
     y.lincomb(0.5, 0.5, &ws.y1);
+    Ok(())
+}
+
+/// The forward-Euler stage y1 = y + dt f(y) shared by both SSP methods.
+fn first_stage<S: OdeState, F: Rhs<S>>(
+    f: &mut F,
+    t: f64,
+    dt: f64,
+    y: &S,
+    ws: &mut Workspace<S>,
+    k0: Option<&S>,
+) -> Result<(), StepError<F::Error>> {
+    ws.y1.clone_from(y);
+    match k0 {
+        Some(k) => ws.y1.axpy(dt, k),
+        None => {
+            f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
+            ws.y1.axpy(dt, &ws.k);
+        }
+    }
     Ok(())
 }
 
@@ -116,9 +146,19 @@ pub fn ssp_rk3<S: OdeState, F: Rhs<S>>(
     y: &mut S,
     ws: &mut Workspace<S>,
 ) -> Result<(), StepError<F::Error>> {
-    f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
-    ws.y1.clone_from(y);
-    ws.y1.axpy(dt, &ws.k);
+    ssp_rk3_from(f, t, dt, y, ws, None)
+}
+
+/// As [`ssp_rk3`], reusing `k0` = f(t, y) when the caller has it (saves one evaluation).
+pub fn ssp_rk3_from<S: OdeState, F: Rhs<S>>(
+    f: &mut F,
+    t: f64,
+    dt: f64,
+    y: &mut S,
+    ws: &mut Workspace<S>,
+    k0: Option<&S>,
+) -> Result<(), StepError<F::Error>> {
+    first_stage(f, t, dt, y, ws, k0)?;
     f.eval(t + dt, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
     ws.y1.axpy(dt, &ws.k);
     ws.y2.clone_from(y);
@@ -173,10 +213,29 @@ pub fn leapfrog<S: SplitState, F: Rhs<S>>(
     ws: &mut Workspace<S>,
     params: &LeapfrogParams,
 ) -> Result<(), StepError<F::Error>> {
+    leapfrog_from(f, t, dt, y, ws, params, None)
+}
+
+/// As [`leapfrog`]; the explicit variant reuses `k0` = f(t, y) when given (the implicit one
+/// iterates from scratch and ignores it).
+pub fn leapfrog_from<S: SplitState, F: Rhs<S>>(
+    f: &mut F,
+    t: f64,
+    dt: f64,
+    y: &mut S,
+    ws: &mut Workspace<S>,
+    params: &LeapfrogParams,
+    k0: Option<&S>,
+) -> Result<(), StepError<F::Error>> {
     let h = 0.5 * dt;
     if !params.implicit {
-        f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
-        y.kick(h, &ws.k);
+        match k0 {
+            Some(k) => y.kick(h, k),
+            None => {
+                f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
+                y.kick(h, &ws.k);
+            }
+        }
         f.eval(t, y, &mut ws.k).map_err(StepError::Rhs)?;
         y.drift(dt, &ws.k);
         f.eval(t + dt, y, &mut ws.k).map_err(StepError::Rhs)?;
