@@ -353,6 +353,7 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
         start.t,
         start.step,
         &start.ids,
+        &start.nu,
         &mut sys,
         &mut st,
         |sys, t, st, rates| sys.rhs(t, st, rates),
@@ -570,6 +571,7 @@ fn run_dust<M: Metric>(
         start.t,
         start.step,
         &start.ids,
+        &start.nu,
         &mut sys,
         &mut st,
         |sys, t, st, rates| sys.rhs(t, st, rates),
@@ -688,6 +690,7 @@ fn time_loop<S, Step>(
     t_start: f64,
     step_start: u64,
     ids: &[u64],
+    nu: &[f64],
     sys: &mut S,
     st: &mut State,
     mut rhs: impl FnMut(&mut S, f64, &State, &mut State) -> Result<(), grsph_sph_gr::SphError>,
@@ -719,10 +722,6 @@ where
     }
     .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
     let n = st.len();
-    let nu_total = |s: &S, snap: &Snapshot| -> f64 {
-        let _ = s;
-        snap.nu.iter().sum()
-    };
     let finish_snapshot = |mut snap: Snapshot, t: f64, step_no: u64| -> Snapshot {
         snap.time = t;
         snap.step = step_no;
@@ -753,17 +752,29 @@ where
         let stop_requested = opts.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
         let max_reached = opts.max_steps.is_some_and(|m| step_no >= m);
         let done = t >= t_end * (1.0 - 1e-14);
-        let (h_guess, p_guess) = guesses(sys);
+        let checkpoint_now = done || stop_requested || max_reached;
+        // The solver's starting guesses are needed only for a checkpoint, and must be taken
+        // before this step's right-hand side changes them.
+        let saved_guesses = if checkpoint_now {
+            Some(guesses(sys))
+        } else {
+            None
+        };
         rhs(sys, t, st, &mut rates).map_err(|e| RunError::Physics {
             t,
             step: step_no,
             message: e.to_string(),
         })?;
-        let snap = finish_snapshot(snapshot(sys, st), t, step_no);
-        if t >= next_out * (1.0 - 1e-12)
+        let snapshot_now = t >= next_out * (1.0 - 1e-12)
             || (done && every.is_finite())
-            || step_no == step_start && step_start == 0
-        {
+            || step_no == step_start && step_start == 0;
+        // Snapshot data are gathered only on the steps that write them.
+        let snap = if snapshot_now || checkpoint_now {
+            Some(finish_snapshot(snapshot(sys, st), t, step_no))
+        } else {
+            None
+        };
+        if let (true, Some(snap)) = (snapshot_now, &snap) {
             let path = out.join(format!(
                 "snapshot_{:05}.h5",
                 snapshots.len() + usize::from(step_start > 0) * 100_000
@@ -775,8 +786,7 @@ where
                 next_out += every;
             }
         }
-        if done || stop_requested || max_reached {
-            let mut cp = snap.clone();
+        if let (Some(mut cp), Some((h_guess, p_guess))) = (snap, saved_guesses) {
             cp.h_guess = Some(h_guess);
             cp.p_guess = Some(p_guess);
             cp.write(&checkpoint)
@@ -785,13 +795,7 @@ where
             break;
         }
         let dt = dt_of(sys, &rates).min(t_end - t).min(next_out - t);
-        let mut row = diagnostics_row(
-            &snap,
-            t,
-            dt,
-            nu_total(sys, &snap),
-            wall.elapsed().as_secs_f64(),
-        );
+        let mut row = diagnostics_row(st, nu, t, dt, wall.elapsed().as_secs_f64());
         (row.w_min, row.w_max, row.con2prim_iterations) = stats(sys, t, st);
         diag.row(&row)
             .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
@@ -822,22 +826,22 @@ where
     })
 }
 
-fn diagnostics_row(snap: &Snapshot, t: f64, dt: f64, baryons: f64, wall: f64) -> DiagnosticsRow {
-    let n = snap.len();
+/// Totals over the particles: baryon number, canonical energy (eq. 31), momentum, L_z.
+fn diagnostics_row(st: &State, nu: &[f64], t: f64, dt: f64, wall: f64) -> DiagnosticsRow {
     let mut row = DiagnosticsRow {
         time: t,
         dt,
-        baryons,
         wall,
         ..DiagnosticsRow::default()
     };
-    for a in 0..n {
-        let nu = snap.nu[a];
-        row.energy += nu * snap.e[a];
+    for a in 0..st.len() {
+        let w = nu[a];
+        row.baryons += w;
+        row.energy += w * st.e[a];
         for k in 0..3 {
-            row.momentum[k] += nu * snap.s[a][k];
+            row.momentum[k] += w * st.s_dn[k][a];
         }
-        row.angular_momentum_z += nu * (snap.x[a][0] * snap.s[a][1] - snap.x[a][1] * snap.s[a][0]);
+        row.angular_momentum_z += w * (st.x[0][a] * st.s_dn[1][a] - st.x[1][a] * st.s_dn[0][a]);
     }
     row
 }

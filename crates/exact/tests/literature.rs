@@ -4,6 +4,10 @@
 
 use grsph_exact::riemann::{State, Wave, solve};
 
+fn st(rho: f64, p: f64, v: f64) -> State {
+    State { rho, p, v }
+}
+
 /// The literature quotes 4-5 significant digits: agreement to half a unit in the last one.
 fn close(x: f64, quoted: f64, digits_after_point: i32) {
     let tol = 0.5 * 10f64.powi(-digits_after_point) + 1e-12;
@@ -12,20 +16,7 @@ fn close(x: f64, quoted: f64, digits_after_point: i32) {
 
 #[test]
 fn marti_mueller_problem_1() {
-    let s = solve(
-        5.0 / 3.0,
-        State {
-            rho: 10.0,
-            p: 40.0 / 3.0,
-            v: 0.0,
-        },
-        State {
-            rho: 1.0,
-            p: 1e-6,
-            v: 0.0,
-        },
-    )
-    .unwrap();
+    let s = solve(5.0 / 3.0, st(10.0, 40.0 / 3.0, 0.0), st(1.0, 1e-6, 0.0)).unwrap();
     // p* = 1.44794 here. The issue quotes 1.4477; that value is not the crossing of the wave
     // curves for these states: the left rarefaction gives v_L*(1.4477) = 0.71405 (checked
     // independently by quadrature of the Riemann invariant, int c_s d rho / rho), the shock
@@ -44,20 +35,7 @@ fn marti_mueller_problem_1() {
 
 #[test]
 fn marti_mueller_problem_2() {
-    let s = solve(
-        5.0 / 3.0,
-        State {
-            rho: 1.0,
-            p: 1000.0,
-            v: 0.0,
-        },
-        State {
-            rho: 1.0,
-            p: 0.01,
-            v: 0.0,
-        },
-    )
-    .unwrap();
+    let s = solve(5.0 / 3.0, st(1.0, 1000.0, 0.0), st(1.0, 0.01, 0.0)).unwrap();
     close(s.p_star, 18.597, 3);
     close(s.v_star, 0.9604, 4);
     close(s.rho_right_star, 10.42, 2);
@@ -74,53 +52,16 @@ fn marti_mueller_problem_2() {
 #[test]
 fn rankine_hugoniot_across_the_shock() {
     for (l, r) in [
-        (
-            State {
-                rho: 10.0,
-                p: 40.0 / 3.0,
-                v: 0.0,
-            },
-            State {
-                rho: 1.0,
-                p: 1e-6,
-                v: 0.0,
-            },
-        ),
-        (
-            State {
-                rho: 1.0,
-                p: 1000.0,
-                v: 0.0,
-            },
-            State {
-                rho: 1.0,
-                p: 0.01,
-                v: 0.0,
-            },
-        ),
-        (
-            State {
-                rho: 1.0,
-                p: 10.0,
-                v: 0.5,
-            },
-            State {
-                rho: 0.5,
-                p: 1.0,
-                v: -0.3,
-            },
-        ),
+        (st(10.0, 40.0 / 3.0, 0.0), st(1.0, 1e-6, 0.0)),
+        (st(1.0, 1000.0, 0.0), st(1.0, 0.01, 0.0)),
+        (st(1.0, 10.0, 0.5), st(0.5, 1.0, -0.3)),
     ] {
         let g = 5.0 / 3.0;
         let s = solve(g, l, r).unwrap();
         let Wave::Shock { speed } = s.right_wave else {
             panic!("right shock expected")
         };
-        let star = State {
-            rho: s.rho_right_star,
-            p: s.p_star,
-            v: s.v_star,
-        };
+        let star = st(s.rho_right_star, s.p_star, s.v_star);
         // Returns F - V_s U and the sum of the magnitudes of its terms (the round-off scale).
         let fl = |st: &State| {
             let w2 = 1.0 / (1.0 - st.v * st.v);
@@ -165,20 +106,7 @@ fn rankine_hugoniot_across_the_shock() {
 
 #[test]
 fn sampling_is_continuous_through_the_rarefaction() {
-    let s = solve(
-        5.0 / 3.0,
-        State {
-            rho: 10.0,
-            p: 40.0 / 3.0,
-            v: 0.0,
-        },
-        State {
-            rho: 1.0,
-            p: 1e-6,
-            v: 0.0,
-        },
-    )
-    .unwrap();
+    let s = solve(5.0 / 3.0, st(10.0, 40.0 / 3.0, 0.0), st(1.0, 1e-6, 0.0)).unwrap();
     let Wave::Rarefaction { head, tail } = s.left_wave else {
         panic!()
     };
@@ -197,11 +125,7 @@ fn sampling_is_continuous_through_the_rarefaction() {
 
 #[test]
 fn bad_input_is_an_error() {
-    let ok = State {
-        rho: 1.0,
-        p: 1.0,
-        v: 0.0,
-    };
+    let ok = st(1.0, 1.0, 0.0);
     assert!(solve(2.5, ok, ok).is_err());
     assert!(solve(1.4, State { v: 1.0, ..ok }, ok).is_err());
     assert!(solve(1.4, State { rho: -1.0, ..ok }, ok).is_err());

@@ -15,8 +15,9 @@
 //! e_hat - S is computed once from the evolved variables. At large W the evolved (e, S) hold h
 //! only to about eps W^2 relative accuracy (eps = 2.2e-16), so u is intrinsically uncertain by
 //! about eps W^2 (1 + u) in cold ultra-relativistic flow; the solver adds no loss beyond that.
-//! A state whose cold limit (P = 0) has u within that uncertainty below zero is returned as cold
-//! (P = u = 0) and flagged in [`Primitive::cold_limit`]; anything further below is an error.
+//! A state whose cold limit (P = 0) has u below zero by no more than the round-off of forming
+//! e_hat - S from the inputs (docs/equations.md 3.3) is returned as cold (P = u = 0) and
+//! flagged in [`Primitive::cold_limit`]; anything further below is an error.
 
 use crate::eos::Eos;
 use grsph_metric::Split3p1;
@@ -141,14 +142,17 @@ pub fn con2prim<E: Eos>(
         return Err(invalid);
     }
     let g = &split.gamma_up;
-    let mut s2 = 0.0;
+    let (mut s2, mut s2_mag) = (0.0, 0.0);
     for i in 0..3 {
         for j in 0..3 {
-            s2 += g[i][j] * s_dn[i] * s_dn[j];
+            let term = g[i][j] * s_dn[i] * s_dn[j];
+            s2 += term;
+            s2_mag += term.abs();
         }
     }
     let s = s2.sqrt();
     let beta_s: f64 = (0..3).map(|i| split.beta_up[i] * s_dn[i]).sum();
+    let beta_s_mag: f64 = (0..3).map(|i| (split.beta_up[i] * s_dn[i]).abs()).sum();
     let e_hat = (e + beta_s) / split.alpha;
     let c = split.sqrt_gamma / n_comp;
     let d = e_hat - s;
@@ -173,9 +177,19 @@ pub fn con2prim<E: Eos>(
     if p_min == 0.0 {
         let t0 = trial(0.0);
         if resid(&t0, 0.0) <= 0.0 {
-            // Cold limit: f(0) <= 0 means u(P = 0) <= 0. Within the intrinsic uncertainty of
-            // the evolved variables (module docs) this is a cold flow; below it, unphysical.
-            let uncertainty = 16.0 * f64::EPSILON * t0.w * t0.w * (1.0 + t0.h);
+            // Cold limit: f(0) <= 0 means u(P = 0) <= 0. Within the round-off of forming
+            // d = e_hat - S from the inputs this is a cold flow; below it, unphysical. The
+            // absolute error of d is a few eps times the magnitudes summed into e_hat and S
+            // (|e| + sum|beta^i S_i|)/alpha and sum|gamma^ij S_i S_j| / S; it enters
+            // h^2 = d (e_hat + S) and so u = h - 1 with the factor (e_hat + S) / (2h). At W >> 1
+            // in flat space this is ~16 eps W^2.
+            let delta_d = 4.0
+                * f64::EPSILON
+                * ((e.abs() + beta_s_mag) / split.alpha
+                    + e_hat.abs()
+                    + s2_mag / s.max(f64::MIN_POSITIVE)
+                    + s);
+            let uncertainty = delta_d * sum.abs() / (2.0 * t0.h.max(f64::MIN_POSITIVE));
             if t0.u >= -uncertainty {
                 return Ok(finish(s_dn, split, &Trial { u: 0.0, ..t0 }, 0.0, true, 0));
             }
