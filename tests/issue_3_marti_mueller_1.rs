@@ -149,16 +149,8 @@ fn run(integrator: Integrator, t_end: f64) {
     // for information: thresholds belong to the validation suite.
     let exact = grsph::exact::riemann::solve(
         gamma,
-        grsph::exact::riemann::State {
-            rho: n_l,
-            p: p_l,
-            v: 0.0,
-        },
-        grsph::exact::riemann::State {
-            rho: n_r,
-            p: p_r,
-            v: 0.0,
-        },
+        grsph::exact::riemann::State::normal(n_l, p_l, 0.0),
+        grsph::exact::riemann::State::normal(n_r, p_r, 0.0),
     )
     .unwrap();
     let (mut l1n, mut l1v, mut l1p, mut count) = (0.0, 0.0, 0.0, 0.0);

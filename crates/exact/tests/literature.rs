@@ -5,7 +5,7 @@
 use grsph_exact::riemann::{State, Wave, solve};
 
 fn st(rho: f64, p: f64, v: f64) -> State {
-    State { rho, p, v }
+    State::normal(rho, p, v)
 }
 
 /// The literature quotes 4-5 significant digits: agreement to half a unit in the last one.

@@ -1,0 +1,121 @@
+//! Michel (1972) steady spherical accretion of a polytropic gas, P = K n^Gamma, onto a
+//! Schwarzschild black hole of mass M (areal radius r; the solution holds in Schwarzschild and
+//! in Kerr-Schild coordinates with a = 0, which share r, n and u^r). With U = -u^r > 0:
+//!
+//! - baryon flux:  n U r^2 = const,
+//! - Bernoulli:    h^2 (1 - 2M/r + U^2) = const,  h = 1 + Gamma K n^(Gamma-1) / (Gamma - 1),
+//! - sonic point r_c:  U_c^2 = M / (2 r_c),  c_s^2 = U_c^2 / (1 - 3 U_c^2),
+//!
+//! (Michel 1972, Astrophys. Space Sci. 15, 153; Shapiro & Teukolsky 1983, appendix G). The
+//! transonic solution is subsonic outside r_c and supersonic inside. At each r it is the root
+//! of F(U) = h^2 (1 - 2M/r + U^2) - C on the branch selected by U below or above the
+//! minimiser of F (the local sonic value).
+
+/// The transonic Michel solution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Michel {
+    /// Black-hole mass.
+    pub m: f64,
+    /// Adiabatic exponent.
+    pub gamma: f64,
+    /// Sonic radius.
+    pub r_c: f64,
+    /// Rest density at the sonic point.
+    pub n_c: f64,
+    /// Polytropic constant.
+    pub k: f64,
+    /// U = -u^r at the sonic point.
+    pub u_c: f64,
+    /// n U r^2.
+    pub flux: f64,
+    /// h^2 (1 - 2M/r + U^2).
+    pub bernoulli: f64,
+}
+
+/// The flow at one radius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MichelState {
+    /// Rest-frame density.
+    pub n: f64,
+    /// Radial 4-velocity u^r (negative: inflow).
+    pub u_r: f64,
+    /// Pressure.
+    pub p: f64,
+    /// Specific internal energy P / ((Gamma - 1) n).
+    pub u: f64,
+}
+
+impl Michel {
+    /// The solution with sonic radius `r_c` > 6M (the sonic point of a transonic flow lies
+    /// outside 6M for c_s^2 < 1/3) and density `n_c` there.
+    pub fn new(m: f64, gamma: f64, r_c: f64, n_c: f64) -> Self {
+        let u_c2 = m / (2.0 * r_c);
+        let c2 = u_c2 / (1.0 - 3.0 * u_c2);
+        // c_s^2 = Gamma theta / h with theta = K n^(Gamma-1), h = 1 + Gamma theta/(Gamma-1).
+        let theta = c2 / (gamma * (1.0 - c2 / (gamma - 1.0)));
+        let k = theta / n_c.powf(gamma - 1.0);
+        let h = 1.0 + gamma * theta / (gamma - 1.0);
+        let u_c = u_c2.sqrt();
+        Self {
+            m,
+            gamma,
+            r_c,
+            n_c,
+            k,
+            u_c,
+            flux: n_c * u_c * r_c * r_c,
+            bernoulli: h * h * (1.0 - 2.0 * m / r_c + u_c2),
+        }
+    }
+
+    fn residual(&self, r: f64, big_u: f64) -> f64 {
+        let n = self.flux / (big_u * r * r);
+        let h = 1.0 + self.gamma * self.k * n.powf(self.gamma - 1.0) / (self.gamma - 1.0);
+        h * h * (1.0 - 2.0 * self.m / r + big_u * big_u) - self.bernoulli
+    }
+
+    /// The flow at radius `r` > 2M.
+    pub fn at(&self, r: f64) -> MichelState {
+        // Minimiser of F in ln U by golden section (F -> infinity at both ends).
+        let (mut lo, mut hi) = ((1e-12f64).ln(), (1e3f64).ln());
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        let f = |l: f64| self.residual(r, l.exp());
+        for _ in 0..200 {
+            let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
+            if f(a) < f(b) {
+                hi = b;
+            } else {
+                lo = a;
+            }
+        }
+        let l_min = 0.5 * (lo + hi);
+        let big_u = if (r - self.r_c).abs() <= 1e-12 * self.r_c {
+            self.u_c
+        } else {
+            // Subsonic branch outside r_c, supersonic inside; F changes sign once on each.
+            let (mut a, mut b) = if r > self.r_c {
+                ((1e-12f64).ln(), l_min)
+            } else {
+                (l_min, (1e3f64).ln())
+            };
+            let fa_pos = f(a) > 0.0;
+            for _ in 0..200 {
+                let mid = 0.5 * (a + b);
+                if (f(mid) > 0.0) == fa_pos {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+            }
+            (0.5 * (a + b)).exp()
+        };
+        let n = self.flux / (big_u * r * r);
+        let p = self.k * n.powf(self.gamma);
+        MichelState {
+            n,
+            u_r: -big_u,
+            p,
+            u: p / ((self.gamma - 1.0) * n),
+        }
+    }
+}

@@ -1,0 +1,59 @@
+//! The exact wall-shock (reflection) solution: cold gas of rest density n1 streams with Lorentz
+//! factor W onto a wall (or, equivalently, onto the symmetry plane of two colliding streams)
+//! and is brought to rest behind a shock moving away from the wall. For an ideal gas of
+//! exponent Gamma and cold inflow (P1 -> 0) the jump conditions give (Blandford & McKee 1976;
+//! Martí & Müller 2003, Living Rev. Relativ. 6, 7, section 4; `../shared/PHYSICS-NOTES.md`):
+//! n2 = n1 (Gamma W + 1)/(Gamma - 1), u2 = W - 1, P2 = (Gamma - 1) n2 u2, and the shock moves
+//! away from the wall with V_s = (Gamma - 1) W v / (W + 1), v = sqrt(1 - 1/W^2).
+
+/// The post-shock state of a cold wall shock.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallShock {
+    /// Adiabatic exponent.
+    pub gamma: f64,
+    /// Inflow Lorentz factor.
+    pub w: f64,
+    /// Inflow rest density.
+    pub n1: f64,
+    /// Post-shock rest density.
+    pub n2: f64,
+    /// Post-shock specific internal energy.
+    pub u2: f64,
+    /// Post-shock pressure.
+    pub p2: f64,
+    /// Shock speed relative to the wall (positive: away from it).
+    pub shock_speed: f64,
+}
+
+impl WallShock {
+    /// The solution for inflow Lorentz factor `w` > 1 onto a wall, rest density `n1`.
+    pub fn new(gamma: f64, w: f64, n1: f64) -> Self {
+        let v = (1.0 - 1.0 / (w * w)).sqrt();
+        let n2 = n1 * (gamma * w + 1.0) / (gamma - 1.0);
+        let u2 = w - 1.0;
+        Self {
+            gamma,
+            w,
+            n1,
+            n2,
+            u2,
+            p2: (gamma - 1.0) * n2 * u2,
+            shock_speed: (gamma - 1.0) * w * v / (w + 1.0),
+        }
+    }
+
+    /// Inflow speed v = sqrt(1 - 1/W^2).
+    pub fn inflow_speed(&self) -> f64 {
+        (1.0 - 1.0 / (self.w * self.w)).sqrt()
+    }
+
+    /// Rest density, velocity toward the wall (0 behind the shock) and pressure at distance
+    /// `d` >= 0 from the wall at time `t` (inflow pressure taken as zero).
+    pub fn sample(&self, d: f64, t: f64) -> (f64, f64, f64) {
+        if d < self.shock_speed * t {
+            (self.n2, 0.0, self.p2)
+        } else {
+            (self.n1, self.inflow_speed(), 0.0)
+        }
+    }
+}
