@@ -34,7 +34,7 @@ fn totals(sol: &Solution) -> [f64; 4] {
     let mut sum = [0.0; 4];
     for pair in cuts.windows(2) {
         let (a, b) = (pair[0], pair[1]);
-        let m = 400;
+        let m: usize = 400;
         let hstep = (b - a) / m as f64;
         for k in 0..=m {
             // Sample just inside the interval at its ends.
