@@ -301,17 +301,69 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
     let params = sph_params(scene, scene.kernel.kind, D);
     let dom = domain::<D>(scene);
     let passes = fluid_passes::<M, Dm>(scene);
+    let mut inflow = None;
     let (start, spacing, seeds) = match &scene.particles {
         ParticlesSpec::FromSnapshot { path } => (from_snapshot(scene, path)?, None, None),
-        _ => {
-            let (seeds, spacing) = generate(scene, D)?;
+        &ParticlesSpec::Michel {
+            sonic_radius,
+            sonic_density,
+            accretion_radius,
+            inner_boundary_radius,
+            boundary_radius,
+            outer_radius,
+            count,
+        } => {
+            let EosSpec::IdealGas { gamma } = scene.eos else {
+                unreachable!("validated: Michel accretion needs an ideal gas")
+            };
+            let (b, seeds, spacing) = crate::michel::MichelInflow::new(
+                &metric,
+                gamma,
+                (
+                    sonic_radius,
+                    sonic_density,
+                    accretion_radius,
+                    inner_boundary_radius.unwrap_or(accretion_radius),
+                    boundary_radius,
+                    outer_radius,
+                    count,
+                ),
+                params.eta,
+                scene.effects.alpha_max,
+                scene.seed,
+            )?;
+            inflow = Some(b);
             let n = seeds.len();
             let start = Start {
-                t: if let SpacetimeSpec::Flrw { t0, .. } = scene.spacetime {
-                    t0
-                } else {
-                    0.0
-                },
+                t: 0.0,
+                step: 0,
+                state: State::zeros(n),
+                nu: seeds.iter().map(|s| s.nu).collect(),
+                ids: (0..n as u64).collect(),
+                guesses: None,
+            };
+            (start, Some(spacing), Some(seeds))
+        }
+        _ => {
+            let t0 = if let SpacetimeSpec::Flrw { t0, .. } = scene.spacetime {
+                t0
+            } else {
+                0.0
+            };
+            // Seeds carry the rest-frame density n; their baryon numbers follow from the
+            // computing-frame density N = sqrt(gamma) W n at the start event.
+            let frame = |x: &[f64; 3], s: &grsph_io::scene::FluidState| -> Result<f64, RunError> {
+                let ev = [t0, x[0], x[1], x[2]];
+                metric
+                    .check_event(&ev)
+                    .map_err(|e| RunError::Setup(format!("lattice point {x:?}: {e}")))?;
+                let (_, w) = eulerian(&metric, &ev, s.v, 0)?;
+                Ok(metric.split(&ev).sqrt_gamma * w)
+            };
+            let (seeds, spacing) = generate(scene, D, &frame)?;
+            let n = seeds.len();
+            let start = Start {
+                t: t0,
                 step: 0,
                 state: State::zeros(n),
                 nu: seeds.iter().map(|s| s.nu).collect(),
@@ -326,8 +378,16 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
         Sph::<M, K, E, Dm, D>::new(metric, kernel, eos, params, dom, start.nu.clone(), h0)
             .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut st = start.state;
+    if let (Some(b), Some(seeds)) = (&inflow, &seeds) {
+        for (a, s) in seeds.iter().enumerate() {
+            sys.derived.h[a] = b.h_guess(&sys.metric, &s.x);
+        }
+    }
     if let Some(seeds) = seeds {
         init_fluid(&mut sys, &mut st, &seeds, start.t, scene)?;
+    }
+    if let (Some(b), Some(&nu0)) = (&mut inflow, sys.nu.first()) {
+        b.set_nu(nu0);
     }
     if let Some((h, p)) = start.guesses {
         sys.derived.h = h;
@@ -346,14 +406,15 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
         sys.wrap_positions(st);
         r
     };
+    let nu_start = sys.nu.clone();
     time_loop(
         scene,
         opts,
         passes,
         start.t,
         start.step,
-        &start.ids,
-        &start.nu,
+        start.ids.clone(),
+        nu_start,
         &mut sys,
         &mut st,
         |sys, t, st, rates| sys.rhs(t, st, rates),
@@ -368,6 +429,10 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
                 .iter()
                 .fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
             (lo, hi, d.con2prim_iterations)
+        },
+        |sys, t, st, ids, nu| match &mut inflow {
+            Some(b) => b.apply(sys, t, st, ids, nu),
+            None => Ok(false),
         },
     )
 }
@@ -435,6 +500,28 @@ fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize
     sys.wrap_positions(st);
     sys.density(st)
         .map_err(|e| RunError::Setup(e.to_string()))?;
+    // The kernel sum over a lattice differs from nu / V by the kernel's discretisation bias
+    // (about 0.2% for M4 at eta = 1.2 in 1D), the same factor in every uniform region. Scaling
+    // all baryon numbers by the median ratio of the target N = sqrt(gamma) W n to the summed
+    // one makes uniform states start at the scene's n (h is unchanged by a common factor).
+    let mut ratio: Vec<f64> = seeds
+        .iter()
+        .enumerate()
+        .map(|(a, s)| {
+            let ev = [t, st.x[0][a], st.x[1][a], st.x[2][a]];
+            let w = eulerian(&sys.metric, &ev, s.state.v, a).map_or(1.0, |r| r.1);
+            s.state.n * sys.metric.split(&ev).sqrt_gamma * w / sys.derived.n_comp[a]
+        })
+        .collect();
+    ratio.sort_by(f64::total_cmp);
+    let f = ratio[ratio.len() / 2];
+    if f.is_finite() && f > 0.0 {
+        for nu in &mut sys.nu {
+            *nu *= f;
+        }
+        sys.density(st)
+            .map_err(|e| RunError::Setup(e.to_string()))?;
+    }
     for (a, s) in seeds.iter().enumerate() {
         let ev = [t, st.x[0][a], st.x[1][a], st.x[2][a]];
         let split = sys.metric.split(&ev);
@@ -570,8 +657,8 @@ fn run_dust<M: Metric>(
         passes,
         start.t,
         start.step,
-        &start.ids,
-        &start.nu,
+        start.ids.clone(),
+        start.nu.clone(),
         &mut sys,
         &mut st,
         |sys, t, st, rates| sys.rhs(t, st, rates),
@@ -621,6 +708,8 @@ fn run_dust<M: Metric>(
             }
             (lo, hi, 0)
         },
+        // Test particles are never added or removed.
+        |_, _, _, _, _| Ok(false),
     )
 }
 
@@ -689,8 +778,8 @@ fn time_loop<S, Step>(
     passes: ActivePasses,
     t_start: f64,
     step_start: u64,
-    ids: &[u64],
-    nu: &[f64],
+    mut ids: Vec<u64>,
+    mut nu: Vec<f64>,
     sys: &mut S,
     st: &mut State,
     mut rhs: impl FnMut(&mut S, f64, &State, &mut State) -> Result<(), grsph_sph_gr::SphError>,
@@ -699,6 +788,13 @@ fn time_loop<S, Step>(
     mut guesses: impl FnMut(&S) -> (Vec<f64>, Vec<f64>),
     mut snapshot: impl FnMut(&S, &State) -> Snapshot,
     mut stats: impl FnMut(&S, f64, &State) -> (f64, f64, u64),
+    mut boundary: impl FnMut(
+        &mut S,
+        f64,
+        &mut State,
+        &mut Vec<u64>,
+        &mut Vec<f64>,
+    ) -> Result<bool, RunError>,
 ) -> Result<RunSummary, RunError>
 where
     Step: FnMut(
@@ -721,8 +817,7 @@ where
         Diagnostics::create(&diag_path)
     }
     .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
-    let n = st.len();
-    let finish_snapshot = |mut snap: Snapshot, t: f64, step_no: u64| -> Snapshot {
+    let finish_snapshot = |mut snap: Snapshot, t: f64, step_no: u64, ids: &[u64]| -> Snapshot {
         snap.time = t;
         snap.step = step_no;
         snap.dimension = scene.dimension as u64;
@@ -742,7 +837,7 @@ where
         f64::INFINITY
     };
     let mut snapshots = Vec::new();
-    let mut rates = State::zeros(n);
+    let mut rates = State::zeros(st.len());
     let mut ws = Workspace::new(st);
     let wall = Instant::now();
     let bar = progress_bar(opts.progress, t_start, t_end);
@@ -770,7 +865,7 @@ where
             || step_no == step_start && step_start == 0;
         // Snapshot data are gathered only on the steps that write them.
         let snap = if snapshot_now || checkpoint_now {
-            Some(finish_snapshot(snapshot(sys, st), t, step_no))
+            Some(finish_snapshot(snapshot(sys, st), t, step_no, &ids))
         } else {
             None
         };
@@ -795,7 +890,7 @@ where
             break;
         }
         let dt = dt_of(sys, &rates).min(t_end - t).min(next_out - t);
-        let mut row = diagnostics_row(st, nu, t, dt, wall.elapsed().as_secs_f64());
+        let mut row = diagnostics_row(st, &nu, t, dt, wall.elapsed().as_secs_f64());
         (row.w_min, row.w_max, row.con2prim_iterations) = stats(sys, t, st);
         diag.row(&row)
             .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
@@ -806,6 +901,11 @@ where
         })?;
         t += dt;
         step_no += 1;
+        // Boundaries that add or remove particles act between steps.
+        if boundary(sys, t, st, &mut ids, &mut nu)? {
+            rates = State::zeros(st.len());
+            ws = Workspace::new(st);
+        }
         if let Some(b) = &bar {
             let rate = (step_no - step_start) as f64 / wall.elapsed().as_secs_f64().max(1e-9);
             b.set_position((((t - t_start) / (t_end - t_start)) * 1000.0) as u64);
@@ -822,7 +922,7 @@ where
         snapshots,
         checkpoint,
         interrupted,
-        particles: n,
+        particles: st.len(),
     })
 }
 

@@ -15,7 +15,14 @@ pub(crate) struct Seed {
 }
 
 /// Lattice positions and particle volume for a generator, in dimension `d`.
-pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunError> {
+/// sqrt(gamma) W at a point for a state: the factor from rest-frame to computing-frame density.
+pub(crate) type FrameFactor<'a> = &'a dyn Fn(&[f64; 3], &FluidState) -> Result<f64, RunError>;
+
+pub(crate) fn generate(
+    scene: &Scene,
+    d: usize,
+    frame: FrameFactor<'_>,
+) -> Result<(Vec<Seed>, f64), RunError> {
     let dom = &scene.domain;
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(scene.seed);
     let seeds = match &scene.particles {
@@ -29,13 +36,26 @@ pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunE
             // transverse spacing fits its periodic width and its x spacing then makes the
             // density exact: a_x = nu / (n prod a_t).
             let a_left = (interface - dom.lo[0]) / *count_left as f64;
-            let nu = left.n * a_left.powi(d as i32);
+            // Lattices of the computing-frame density N = sqrt(gamma) W n (eq. 11) of each
+            // state, evaluated at the middle of its side (exact for the flat slabs the
+            // generator is meant for).
+            let centre = |x0: f64, x1: f64| {
+                let mut c = [0.5 * (x0 + x1), 0.0, 0.0];
+                for k in 1..d {
+                    c[k] = 0.5 * (dom.lo[k] + dom.hi[k]);
+                }
+                c
+            };
+            let n_comp_left = left.n * frame(&centre(dom.lo[0], *interface), left)?;
+            let n_comp_right = right.n * frame(&centre(*interface, dom.hi[0]), right)?;
+            let nu = n_comp_left * a_left.powi(d as i32);
             let mut seeds = Vec::new();
-            for (state, x0, x1, forward) in [
-                (left, dom.lo[0], *interface, false),
-                (right, *interface, dom.hi[0], true),
+            for (state, n_comp, x0, x1, forward) in [
+                (left, n_comp_left, dom.lo[0], *interface, false),
+                (right, n_comp_right, *interface, dom.hi[0], true),
             ] {
-                let nominal = (nu / state.n).powf(1.0 / d as f64);
+                let nominal = (nu / n_comp).powf(1.0 / d as f64);
+
                 let mut trans: Vec<(f64, f64, usize)> = Vec::new();
                 for k in 1..d {
                     let len = dom.hi[k] - dom.lo[k];
@@ -43,7 +63,7 @@ pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunE
                     trans.push((dom.lo[k], len / count as f64, count));
                 }
                 let cross: f64 = trans.iter().map(|t| t.1).product();
-                let ax = nu / (state.n * cross);
+                let ax = nu / (n_comp * cross);
                 let nx = ((x1 - x0) / ax).round() as usize;
                 for i in 0..nx {
                     // Rows are laid from the interface outwards so both sides meet it at half a
@@ -70,15 +90,16 @@ pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunE
             state,
             perturbation,
         } => {
-            let mut seeds =
-                lattice_points(dom.lo.as_slice(), dom.hi.as_slice(), d, *spacing, *lattice)
-                    .into_iter()
-                    .map(|x| Seed {
-                        x,
-                        nu: state.n * spacing.powi(d as i32),
-                        state: *state,
-                    })
-                    .collect::<Vec<_>>();
+            let mut seeds = Vec::new();
+            for x in lattice_points(dom.lo.as_slice(), dom.hi.as_slice(), d, *spacing, *lattice) {
+                // nu = N V with N = sqrt(gamma) W n at the lattice point (eq. 11).
+                let nu = state.n * frame(&x, state)? * spacing.powi(d as i32);
+                seeds.push(Seed {
+                    x,
+                    nu,
+                    state: *state,
+                });
+            }
             for s in &mut seeds {
                 for k in 0..d {
                     s.x[k] += perturbation * spacing * (2.0 * rng.random::<f64>() - 1.0);
@@ -92,30 +113,34 @@ pub(crate) fn generate(scene: &Scene, d: usize) -> Result<(Vec<Seed>, f64), RunE
             p_blast,
             radius,
             center,
-        } => lattice_points(
-            dom.lo.as_slice(),
-            dom.hi.as_slice(),
-            d,
-            *spacing,
-            Lattice::Cubic,
-        )
-        .into_iter()
-        .map(|x| {
-            let r2: f64 = (0..d).map(|k| (x[k] - center[k]).powi(2)).sum();
-            let p = if r2 < radius * radius {
-                *p_blast
-            } else {
-                ambient.p
-            };
-            Seed {
-                x,
-                nu: ambient.n * spacing.powi(d as i32),
-                state: FluidState { p, ..*ambient },
+        } => {
+            let mut seeds = Vec::new();
+            for x in lattice_points(
+                dom.lo.as_slice(),
+                dom.hi.as_slice(),
+                d,
+                *spacing,
+                Lattice::Cubic,
+            ) {
+                let r2: f64 = (0..d).map(|k| (x[k] - center[k]).powi(2)).sum();
+                let p = if r2 < radius * radius {
+                    *p_blast
+                } else {
+                    ambient.p
+                };
+                let nu = ambient.n * frame(&x, ambient)? * spacing.powi(d as i32);
+                seeds.push(Seed {
+                    x,
+                    nu,
+                    state: FluidState { p, ..*ambient },
+                });
             }
-        })
-        .collect(),
-        ParticlesSpec::Geodesics { .. } | ParticlesSpec::FromSnapshot { .. } => {
-            unreachable!("handled by the dust and restart paths")
+            seeds
+        }
+        ParticlesSpec::Geodesics { .. }
+        | ParticlesSpec::FromSnapshot { .. }
+        | ParticlesSpec::Michel { .. } => {
+            unreachable!("handled by the dust, restart and Michel paths")
         }
     };
     if seeds.is_empty() {

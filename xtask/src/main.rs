@@ -7,13 +7,16 @@
 //!   if it is missing (the snapshot test opens a snapshot with it).
 //! - `deny`: `cargo deny check bans licenses sources` (the checks that work offline), installing
 //!   cargo-deny first if it is missing.
+//! - `validate [--quick]`: the validation suite (`crates/validate`, release build): scenes
+//!   against exact solutions, a table on stdout, `docs/validation.md` and plots (the full suite)
+//!   or `target/validate/quick/` (`--quick`, the subset CI runs). Fails when a threshold fails.
 //!
 //! Each step prints what it runs and stops at the first failure with that step's exit code.
 
 use std::process::{Command, ExitCode};
 use std::time::Instant;
 
-const USAGE: &str = "usage: cargo xtask <ci | test | deny>";
+const USAGE: &str = "usage: cargo xtask <ci | test | deny | validate [--quick]>";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -22,15 +25,24 @@ fn main() -> ExitCode {
             .into_iter()
             .chain(deny())
             .chain(tests())
+            .chain([validate(true)])
             .collect(),
         Some("test") => tests(),
         Some("deny") => deny(),
+        Some("validate") => match args.get(1).map(String::as_str) {
+            None => vec![validate(false)],
+            Some("--quick") if args.len() == 2 => vec![validate(true)],
+            _ => {
+                eprintln!("{USAGE}");
+                return ExitCode::from(2);
+            }
+        },
         _ => {
             eprintln!("{USAGE}");
             return ExitCode::from(2);
         }
     };
-    if args.len() > 1 {
+    if args.len() > 1 && args[0] != "validate" {
         eprintln!("unexpected arguments {:?}\n{USAGE}", &args[1..]);
         return ExitCode::from(2);
     }
@@ -83,6 +95,14 @@ fn tests() -> Vec<Step> {
         cargo(&["test", "--workspace", "--doc", "--locked"]),
     ]);
     steps
+}
+
+fn validate(quick: bool) -> Step {
+    let mut args = vec!["run", "--release", "--locked", "-p", "grsph-validate", "--"];
+    if quick {
+        args.push("--quick");
+    }
+    cargo(&args)
 }
 
 fn deny() -> Vec<Step> {

@@ -233,6 +233,31 @@ pub enum ParticlesSpec {
         #[serde(default)]
         orbits: Vec<OrbitSpec>,
     },
+    /// Michel's (1972) steady accretion onto a Schwarzschild black hole (Kerr-Schild, spin 0,
+    /// ideal gas): equal-baryon-number particles on spherical shells between
+    /// `accretion_radius` and `outer_radius`, on the exact solution. During the run particles
+    /// inside `accretion_radius` are removed, those beyond `boundary_radius` are held on the
+    /// exact solution, and new shells are injected at `outer_radius` as the flow moves in.
+    Michel {
+        /// Sonic radius r_c (> 6 M).
+        sonic_radius: f64,
+        /// Rest density at the sonic point.
+        sonic_density: f64,
+        /// Particles inside this radius are accreted (removed); > 2 M (the horizon).
+        accretion_radius: f64,
+        /// Particles between `accretion_radius` and this radius are held on the exact solution
+        /// (an inner boundary layer giving the free flow outside it a full kernel support;
+        /// the flow there is supersonic, so nothing propagates out of it physically). Default:
+        /// `accretion_radius` (no inner layer).
+        #[serde(default)]
+        inner_boundary_radius: Option<f64>,
+        /// Particles beyond this radius are held on the exact solution.
+        boundary_radius: f64,
+        /// Outer edge of the particle set, where shells are injected.
+        outer_radius: f64,
+        /// Approximate number of particles at the start.
+        count: usize,
+    },
     /// Continue from a snapshot or checkpoint.
     FromSnapshot {
         /// Path to the HDF5 file.
@@ -737,6 +762,85 @@ impl Scene {
                             "must be finite",
                         ));
                     }
+                }
+            }
+            ParticlesSpec::Michel {
+                sonic_radius,
+                sonic_density,
+                accretion_radius,
+                inner_boundary_radius,
+                boundary_radius,
+                outer_radius,
+                count,
+            } => {
+                if let Some(rb) = inner_boundary_radius
+                    && !(rb >= accretion_radius && rb < boundary_radius)
+                {
+                    return Err(bad(
+                        "particles.inner_boundary_radius",
+                        rb.to_string(),
+                        "need accretion_radius <= inner_boundary_radius < boundary_radius",
+                    ));
+                }
+                let SpacetimeSpec::KerrSchild { mass, spin } = self.spacetime else {
+                    return Err(bad(
+                        "spacetime.kind",
+                        self.spacetime.name().into(),
+                        "Michel accretion needs kind = \"kerr_schild\" with spin = 0",
+                    ));
+                };
+                if spin != 0.0 {
+                    return Err(bad(
+                        "spacetime.spin",
+                        spin.to_string(),
+                        "Michel accretion is the Schwarzschild (spin = 0) solution",
+                    ));
+                }
+                if !matches!(self.eos, EosSpec::IdealGas { .. }) {
+                    return Err(bad(
+                        "eos.kind",
+                        "not ideal_gas".into(),
+                        "Michel accretion needs eos.kind = \"ideal_gas\"",
+                    ));
+                }
+                pos("particles.sonic_density", *sonic_density)?;
+                if !(sonic_radius.is_finite() && *sonic_radius > 6.0 * mass) {
+                    return Err(bad(
+                        "particles.sonic_radius",
+                        sonic_radius.to_string(),
+                        "must exceed 6 M (c_s^2 < 1/3 at the sonic point)",
+                    ));
+                }
+                if !(accretion_radius.is_finite() && *accretion_radius > 2.0 * mass) {
+                    return Err(bad(
+                        "particles.accretion_radius",
+                        accretion_radius.to_string(),
+                        "must lie outside the horizon, r > 2 M",
+                    ));
+                }
+                if !(boundary_radius > accretion_radius && boundary_radius < outer_radius) {
+                    return Err(bad(
+                        "particles.boundary_radius",
+                        boundary_radius.to_string(),
+                        "need accretion_radius < boundary_radius < outer_radius",
+                    ));
+                }
+                if !outer_radius.is_finite() {
+                    return Err(bad(
+                        "particles.outer_radius",
+                        outer_radius.to_string(),
+                        "must be finite",
+                    ));
+                }
+                if *count == 0 {
+                    return Err(bad(
+                        "particles.count",
+                        "0".into(),
+                        "the particle set must not be empty",
+                    ));
+                }
+                if d != 3 {
+                    return Err(bad("dimension", d.to_string(), "Michel accretion is 3D"));
                 }
             }
             ParticlesSpec::FromSnapshot { path } => {

@@ -440,6 +440,70 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         Ok(())
     }
 
+    /// Changes the particle set between steps (accretion, excision, injection): removes the
+    /// particles with `keep[a] == false` from `state` and from this system (baryon numbers and
+    /// the h and pressure guesses), keeping the order of the others, then appends the particles
+    /// of `add` with baryon numbers `add_nu` and smoothing-length guesses `add_h`. Returns the
+    /// new particle count. The next right-hand side rebuilds the neighbour lists.
+    pub fn edit_particles(
+        &mut self,
+        state: &mut State,
+        keep: &[bool],
+        add: &State,
+        add_nu: &[f64],
+        add_h: &[f64],
+    ) -> Result<usize, SphError> {
+        let n = self.len();
+        assert_eq!(keep.len(), n, "keep must have one entry per particle");
+        assert!(
+            add_nu.len() == add.len() && add_h.len() == add.len(),
+            "add, add_nu and add_h must have the same length"
+        );
+        for (a, &v) in add_nu.iter().enumerate() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SphError::BadParticle {
+                    particle: n + a,
+                    field: "nu",
+                    value: v,
+                });
+            }
+        }
+        let compact = |v: &mut Vec<f64>| {
+            let mut w = 0;
+            for a in 0..n {
+                if keep[a] {
+                    v[w] = v[a];
+                    w += 1;
+                }
+            }
+            v.truncate(w);
+        };
+        for arr in state.arrays_mut() {
+            compact(arr);
+        }
+        compact(&mut self.nu);
+        compact(&mut self.derived.h);
+        compact(&mut self.derived.p_guess);
+        for (dst, src) in state.arrays_mut().into_iter().zip(add.arrays()) {
+            dst.extend_from_slice(src);
+        }
+        self.nu.extend_from_slice(add_nu);
+        self.derived.h.extend_from_slice(add_h);
+        // No pressure guess: con2prim brackets from scratch for the new particles.
+        self.derived
+            .p_guess
+            .extend(std::iter::repeat_n(0.0, add.len()));
+        let m = self.nu.len();
+        let (h, p_guess) = (
+            std::mem::take(&mut self.derived.h),
+            std::mem::take(&mut self.derived.p_guess),
+        );
+        self.derived.resize(m);
+        self.derived.h = h;
+        self.derived.p_guess = p_guess;
+        Ok(m)
+    }
+
     /// The time step allowed by `control` after a right-hand-side evaluation that produced
     /// `rates`: Courant with each particle's largest characteristic speed, and the acceleration
     /// criterion with |dv/dt| estimated as |dS/dt| / (h Theta) (S_i = h Theta g_{i mu} v^mu,
