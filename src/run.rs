@@ -498,6 +498,15 @@ fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize
         check_particle(&sys.metric, &ev, a)?;
     }
     sys.wrap_positions(st);
+    // Start the h iteration from each particle's nominal h = eta (nu / N)^(1/D), N = sqrt(gamma)
+    // W n: states of very different density (a Riemann problem's two sides) then need no
+    // search-radius growth, which a narrow periodic box cannot accommodate.
+    for (a, s) in seeds.iter().enumerate() {
+        let ev = [t, st.x[0][a], st.x[1][a], st.x[2][a]];
+        let w = eulerian(&sys.metric, &ev, s.state.v, a).map_or(1.0, |r| r.1);
+        let n_comp = s.state.n * sys.metric.split(&ev).sqrt_gamma * w;
+        sys.derived.h[a] = sys.params.eta * (sys.nu[a] / n_comp).powf(1.0 / D as f64);
+    }
     sys.density(st)
         .map_err(|e| RunError::Setup(e.to_string()))?;
     // The kernel sum over a lattice differs from nu / V by the kernel's discretisation bias

@@ -285,10 +285,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             }
             let mut next = h - f / df;
             if !(next > lo && next < hi && next.is_finite()) {
+                // Outside the bracket: bisect, or, with no upper bound yet, grow h gently
+                // (doubling overshot at open boundaries of narrow periodic boxes, where the
+                // search radius cannot follow).
                 next = if hi.is_finite() {
                     0.5 * (lo + hi)
                 } else {
-                    2.0 * h
+                    1.25 * h
                 };
             }
             let converged = (next - h).abs() <= self.params.h_tol * h;

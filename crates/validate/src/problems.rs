@@ -366,7 +366,7 @@ fn mm1_case(dim: usize) -> RiemannCase {
         // The open left end at -0.2 disturbs x < 0.09 by t = 0.4 (sound speed 0.63 of the left state).
         window: (0.1, 1.0),
         kernel: "M4",
-        width_cells: 7.0,
+        width_cells: 10.0,
         accel: 0.3,
     }
 }
@@ -434,10 +434,12 @@ fn mm1_1d(ctx: &Ctx) -> Result<Section, String> {
 
 fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
     let c = mm1_case(3);
-    // With the cross-section fixed at 7 x 7 right-state cells (15 x 15 left-state cells), the
-    // particle number is proportional to count_left: 88, 177 and 354 give about 22,000,
-    // 44,000 (Phantom's smaller run) and 88,000 (its larger one).
-    let (runs, sol) = riemann_runs(ctx, &c, &[88, 177, 354])?;
+    // With the cross-section fixed at 10 x 10 right-state cells (22 x 22 left-state cells),
+    // the particle number is proportional to count_left: 42, 83 and 166 give about 22,000,
+    // 44,000 (Phantom's smaller run) and 88,000 (its larger one). The box must be wider than
+    // two kernel radii of the particles at the open x-ends, whose h grows by ~1.85 there: a
+    // 7-cell box stopped with "h would exceed half the periodic box".
+    let (runs, sol) = riemann_runs(ctx, &c, &[42, 83, 166])?;
     let o = orders(&runs);
     let mut sec = Section {
         title: "Martí & Müller problem 1, 3D".into(),
@@ -445,7 +447,7 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
     };
     let _ = writeln!(
         sec.body,
-        "As the 1D problem, in a tube x in [-0.2, 1.2] with a periodic square cross-section 7 \
+        "As the 1D problem, in a tube x in [-0.2, 1.2] with a periodic square cross-section 10 \
          right-state lattice spacings wide (cubic lattices, equal baryon number per particle), M4 \
          kernel with eta = 1.2 (about 58 neighbours; Phantom's runs used its quintic kernel with \
          113, about twice the work per particle). L1 over x in [0.1, 1]. Exact shell density {:.4}.\n\n{}\nOrders (per linear resolution along x): n {:.2}, v {:.2}, P {:.2}.\n\nPhantom's GR mode on this kind \

@@ -1,0 +1,126 @@
+//! Michel accretion's open boundaries (issue 5): accreted particles are removed, the outer zone
+//! is held on the exact solution, new shells get fresh ids, and bad Michel scenes are rejected
+//! naming the key.
+
+use grsph::exact::michel::Michel;
+use grsph::io::{Scene, Snapshot};
+use grsph::run::{RunOptions, run};
+
+fn scene(spin: &str, radii: &str, count: usize, t_end: f64) -> String {
+    format!(
+        r#"name = "michel"
+dimension = 3
+end_time = {t_end}
+[spacetime]
+kind = "kerr_schild"
+mass = 1.0
+spin = {spin}
+[eos]
+kind = "ideal_gas"
+gamma = 1.6666666666666667
+[particles]
+kind = "michel"
+sonic_radius = 8.0
+sonic_density = 1.0
+{radii}
+count = {count}
+[effects]
+viscosity = false
+conductivity = false
+switch = false
+[output]
+every = {t_end}
+"#
+    )
+}
+
+const RADII: &str = "accretion_radius = 2.1\nboundary_radius = 12.0\nouter_radius = 16.0";
+
+#[test]
+fn bad_michel_scenes_are_rejected_naming_the_key() {
+    let e = Scene::from_toml(&scene("0.5", RADII, 1000, 1.0), "m.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("spacetime.spin") && e.contains("0.5"), "{e}");
+    let e = Scene::from_toml(
+        &scene(
+            "0.0",
+            "accretion_radius = 1.5\nboundary_radius = 12.0\nouter_radius = 16.0",
+            1000,
+            1.0,
+        ),
+        "m.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("particles.accretion_radius") && e.contains("1.5"),
+        "{e}"
+    );
+    let e = Scene::from_toml(
+        &scene(
+            "0.0",
+            "accretion_radius = 2.1\nboundary_radius = 20.0\nouter_radius = 16.0",
+            1000,
+            1.0,
+        ),
+        "m.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("particles.boundary_radius") && e.contains("20"),
+        "{e}"
+    );
+}
+
+#[test]
+fn michel_boundaries_remove_hold_and_inject() {
+    let text = scene("0.0", RADII, 3000, 20.0);
+    let s = Scene::from_toml(&text, "michel").unwrap();
+    let dir = std::env::temp_dir().join(format!("grsph-test-{}-michel", std::process::id()));
+    let summary = run(
+        &s,
+        &RunOptions {
+            out_dir: dir,
+            scene_text: text.clone(),
+            overwrite: true,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    let first = Snapshot::read(&summary.snapshots[0]).unwrap();
+    let last = Snapshot::read(summary.snapshots.last().unwrap()).unwrap();
+    let r = |s: &Snapshot, a: usize| s.x[a].iter().map(|c| c * c).sum::<f64>().sqrt();
+    // Accretion: nothing is left inside 2.1 M after a boundary pass, and particles did go.
+    assert!((0..last.len()).all(|a| r(&last, a) >= 2.1));
+    let first_ids: std::collections::HashSet<u64> = first.id.iter().copied().collect();
+    let lost = first.id.iter().filter(|id| !last.id.contains(id)).count();
+    assert!(lost > 0, "no particle was accreted in 20 M");
+    // Injection: new particles carry ids never used before, all distinct.
+    let new: Vec<u64> = last
+        .id
+        .iter()
+        .copied()
+        .filter(|id| !first_ids.contains(id))
+        .collect();
+    assert!(!new.is_empty(), "no shell was injected in 20 M");
+    let mut all = last.id.clone();
+    all.sort_unstable();
+    all.dedup();
+    assert_eq!(all.len(), last.len(), "ids are unique");
+    // The held zone: S and e are set from the exact solution, and for an ideal gas they fix
+    // u and the velocity whatever N is, so u^r there is exact to con2prim's tolerance.
+    let sol = Michel::new(1.0, 5.0 / 3.0, 8.0, 1.0);
+    let mut held = 0;
+    for a in 0..last.len() {
+        let ra = r(&last, a);
+        if ra > 12.0 {
+            held += 1;
+            let ur = last.theta[a] * (0..3).map(|k| last.v[a][k] * last.x[a][k]).sum::<f64>() / ra;
+            let ex = sol.at(ra).u_r;
+            assert!((ur / ex - 1.0).abs() < 1e-9, "r = {ra}: u^r {ur} vs {ex}");
+        }
+    }
+    assert!(held > 0);
+}
