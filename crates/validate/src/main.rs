@@ -3,7 +3,9 @@
 //! solution from `grsph-exact`, and reports errors, convergence orders and pass/fail against
 //! thresholds stated with their reasons. Writes a table to stdout, a markdown report and PNG
 //! plots; the full suite writes `docs/validation.md` and `docs/validation/*.png`, `--quick`
-//! writes `target/validate/quick/`. Exits non-zero when a threshold fails.
+//! writes `target/validate/quick/`. Exits non-zero when a threshold fails. `--reuse` reads back
+//! runs whose folder already holds a complete run of the same scene text (to regenerate the
+//! report after changing the analysis); `--only NAME` runs one problem into the quick folder.
 
 mod plot;
 mod problems;
@@ -92,8 +94,9 @@ fn main() -> ExitCode {
         match a.as_str() {
             "--quick" => quick = true,
             "--only" => only = it.next().cloned(),
+            "--reuse" => scene::REUSE.store(true, std::sync::atomic::Ordering::Relaxed),
             _ => {
-                eprintln!("usage: grsph-validate [--quick] [--only PROBLEM]");
+                eprintln!("usage: grsph-validate [--quick] [--only PROBLEM] [--reuse]");
                 return ExitCode::from(2);
             }
         }
@@ -130,6 +133,7 @@ fn main() -> ExitCode {
         }
         eprintln!("validate: {name} ...");
         let t = Instant::now();
+        let _ = scene::take_wall();
         let mut s = match problem(&ctx) {
             Ok(s) => s,
             Err(e) => Section {
@@ -145,16 +149,20 @@ fn main() -> ExitCode {
                 ..Section::default()
             },
         };
-        s.wall = t.elapsed().as_secs_f64();
+        // The simulations' own wall time (runs read back with --reuse count with the time
+        // they recorded); the analysis adds little.
+        s.wall = scene::take_wall();
+        let analysis = t.elapsed().as_secs_f64();
         let failed = s.checks.iter().filter(|c| !c.pass()).count();
         eprintln!(
-            "validate: {name}: {} checks, {failed} failed, {:.1} s",
+            "validate: {name}: {} checks, {failed} failed, runs {:.1} s (this invocation {analysis:.1} s)",
             s.checks.len(),
             s.wall
         );
         sections.push(s);
     }
-    let total = start.elapsed().as_secs_f64();
+    let total: f64 = sections.iter().map(|s| s.wall).sum();
+    let invocation = start.elapsed().as_secs_f64();
 
     // Summary table (stdout and report).
     let mut table = String::new();
@@ -191,7 +199,7 @@ fn main() -> ExitCode {
     }
     println!("{table}");
     println!(
-        "{} checks, {failures} failed; {total:.0} s on {threads} threads",
+        "{} checks, {failures} failed; runs {total:.0} s, this invocation {invocation:.0} s, {threads} threads",
         sections.iter().map(|s| s.checks.len()).sum::<usize>()
     );
 
@@ -208,10 +216,11 @@ fn main() -> ExitCode {
          file's text, exactly as `grsph run` does), in release mode on {threads} threads, and \
          is compared with the exact solutions of the `grsph-exact` crate. L1 errors are \
          volume-weighted means over the stated window, sum_a V_a |q_a - q_exact(x_a)| / sum_a V_a \
-         with V_a = nu_a / N_a; orders are least-squares slopes of ln L1 against ln(particle \
-         count) (or against ln dt for the time-integration problems). Each threshold's reason \
-         is given with it; a failed threshold is reported, never loosened. Total wall time \
-         {total:.0} s.\n"
+         with V_a = nu_a / N_a; orders are least-squares slopes of ln L1 against ln(linear \
+         resolution) (or against ln(1/dt) for the time-integration problems). Each threshold's \
+         reason is given with it; a failed threshold is reported, never loosened. The wall \
+         times are the simulations' own (total {total:.0} s); `--quick` (what CI runs) is the \
+         subset of cheap problems that pass.\n"
     );
     let _ = writeln!(md, "## Summary\n\n{table}");
     for s in &sections {

@@ -15,10 +15,70 @@ pub(crate) struct Output {
     pub(crate) wall: f64,
 }
 
-/// Runs scene text into `root/<name>`, replacing an earlier validation run there.
+/// Sum of the wall times of the runs since the last [`take_wall`] (bits of an f64).
+static WALL_SUM: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+fn add_wall(w: f64) {
+    let old = f64::from_bits(WALL_SUM.load(std::sync::atomic::Ordering::Relaxed));
+    WALL_SUM.store((old + w).to_bits(), std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The summed wall time of the runs since the last call (runs read back count with the wall
+/// time they recorded).
+pub(crate) fn take_wall() -> f64 {
+    f64::from_bits(WALL_SUM.swap(0, std::sync::atomic::Ordering::Relaxed))
+}
+
+/// Whether earlier complete runs of the same scene text are read back instead of re-run
+/// (`--reuse`; set once at start-up).
+pub(crate) static REUSE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Reads back a complete earlier run of exactly `text` in `dir`, if there is one: its
+/// snapshots in order, the last one at the scene's end time and holding the same scene text,
+/// and the wall time from the diagnostics table's last row.
+fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
+    let mut snapshots: Vec<_> = std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|f| f.to_str())
+                .is_some_and(|f| f.starts_with("snapshot_") && f.ends_with(".h5"))
+        })
+        .collect();
+    snapshots.sort();
+    let last = Snapshot::read(snapshots.last()?).ok()?;
+    if last.scene != text || (last.time - scene.end_time).abs() > 1e-9 * scene.end_time.max(1.0) {
+        return None;
+    }
+    let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).ok()?;
+    let wall = diag.lines().last()?.rsplit(',').next()?.parse().ok()?;
+    Some(Output {
+        summary: RunSummary {
+            steps: last.step,
+            time: last.time,
+            passes: grsph::run::resolve_passes(scene),
+            snapshots,
+            checkpoint: dir.join("checkpoint.h5"),
+            interrupted: false,
+            particles: last.len(),
+        },
+        last,
+        wall,
+    })
+}
+
+/// Runs scene text into `root/<name>`, replacing an earlier validation run there (or, with
+/// `--reuse`, reading that run back if it ran the same text to the end).
 pub(crate) fn run_scene(root: &Path, name: &str, text: &str) -> Result<Output, String> {
     let scene = Scene::from_toml(text, name).map_err(|e| e.to_string())?;
     let dir = root.join(name);
+    if REUSE.load(std::sync::atomic::Ordering::Relaxed)
+        && let Some(out) = reuse(&dir, text, &scene)
+    {
+        add_wall(out.wall);
+        return Ok(out);
+    }
     let opts = RunOptions {
         out_dir: dir.clone(),
         scene_text: text.to_owned(),
@@ -29,6 +89,7 @@ pub(crate) fn run_scene(root: &Path, name: &str, text: &str) -> Result<Output, S
     let start = Instant::now();
     let summary = run(&scene, &opts).map_err(|e| format!("{name}: {e}"))?;
     let wall = start.elapsed().as_secs_f64();
+    add_wall(wall);
     let path = summary
         .snapshots
         .last()
