@@ -524,9 +524,9 @@ fn mm2_1d(ctx: &Ctx) -> Result<Section, String> {
         window: (0.15, 1.0),
         kernel: "M4",
         width_cells: 7.0,
-        // At the initial pressure jump of 1e5 the acceleration criterion (a Newtonian
-        // free-fall estimate) cuts dt to ~5e-6 although speeds stay below c; the Courant
-        // condition with the relativistic signal speeds bounds the step on its own.
+        // Courant condition only (the acceleration criterion is a Newtonian estimate). The
+        // step is set by the shell either way: a first run with accel = 0.3 took the same
+        // ~5e-6 steps, because the shell's h is 37 times smaller than outside.
         accel: 0.0,
     };
     // The shell is compressed to N = W n = 37 in the computing frame, so h, and with it the
