@@ -247,6 +247,22 @@ struct Start {
     guesses: Option<(Vec<f64>, Vec<f64>)>,
 }
 
+impl Start {
+    /// A fresh start at time `t` from generated seeds (ids 0..n; the state is filled by
+    /// `init_fluid`).
+    fn from_seeds(t: f64, seeds: &[Seed]) -> Self {
+        let n = seeds.len();
+        Self {
+            t,
+            step: 0,
+            state: State::zeros(n),
+            nu: seeds.iter().map(|s| s.nu).collect(),
+            ids: (0..n as u64).collect(),
+            guesses: None,
+        }
+    }
+}
+
 fn from_snapshot(scene: &Scene, path: &str) -> Result<Start, RunError> {
     let snap = Snapshot::read(Path::new(path)).map_err(|e| RunError::Input(e.to_string()))?;
     if snap.dimension != scene.dimension as u64 {
@@ -333,16 +349,7 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
                 scene.seed,
             )?;
             inflow = Some(b);
-            let n = seeds.len();
-            let start = Start {
-                t: 0.0,
-                step: 0,
-                state: State::zeros(n),
-                nu: seeds.iter().map(|s| s.nu).collect(),
-                ids: (0..n as u64).collect(),
-                guesses: None,
-            };
-            (start, Some(spacing), Some(seeds))
+            (Start::from_seeds(0.0, &seeds), Some(spacing), Some(seeds))
         }
         _ => {
             let t0 = if let SpacetimeSpec::Flrw { t0, .. } = scene.spacetime {
@@ -361,16 +368,7 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
                 Ok(metric.split(&ev).sqrt_gamma * w)
             };
             let (seeds, spacing) = generate(scene, D, &frame)?;
-            let n = seeds.len();
-            let start = Start {
-                t: t0,
-                step: 0,
-                state: State::zeros(n),
-                nu: seeds.iter().map(|s| s.nu).collect(),
-                ids: (0..n as u64).collect(),
-                guesses: None,
-            };
-            (start, Some(spacing), Some(seeds))
+            (Start::from_seeds(t0, &seeds), Some(spacing), Some(seeds))
         }
     };
     let h0 = params.eta * spacing.unwrap_or(1.0);

@@ -359,6 +359,42 @@ growing like sqrt(t dx)); the density error is dominated by the contact, so its 
 const WHY_ORDER_VP: &str = "v and P are continuous across the contact; with shocks and rarefaction \
 corners, first order is the expected rate; 0.7 allows the pre-asymptotic range of three resolutions";
 
+/// The convergence-order checks shared by the Riemann problems.
+fn order_checks(sec: &mut Section, o: &[f64; 4]) {
+    sec.checks.push(Check::new(
+        "order L1(n)",
+        o[0],
+        Cmp::AtLeast,
+        0.5,
+        WHY_ORDER_N,
+    ));
+    sec.checks.push(Check::new(
+        "order L1(v)",
+        o[1],
+        Cmp::AtLeast,
+        0.7,
+        WHY_ORDER_VP,
+    ));
+    sec.checks.push(Check::new(
+        "order L1(P)",
+        o[2],
+        Cmp::AtLeast,
+        0.7,
+        WHY_ORDER_VP,
+    ));
+}
+
+/// No run may hold a NaN, a non-positive density or a negative pressure.
+fn physical_check(sec: &mut Section, runs: &[RiemannRun]) {
+    sec.checks.push(Check::new(
+        "unphysical particles",
+        runs.iter().map(|r| physical(&r.out.last)).sum(),
+        Cmp::AtMost,
+        0.0,
+        "no NaN, non-positive density or negative pressure at any resolution",
+    ));
+}
+
 fn mm1_case(dim: usize) -> RiemannCase {
     RiemannCase {
         key: if dim == 1 { "mm1_1d" } else { "mm1_3d" },
@@ -381,7 +417,6 @@ fn mm1_1d(ctx: &Ctx) -> Result<Section, String> {
     let c = mm1_case(1);
     let (runs, sol) = riemann_runs(ctx, &c, &[250, 500, 1000, 2000])?;
     let o = orders(&runs);
-    let best = runs.last().ok_or("no runs")?;
     let mut sec = Section {
         title: "Martí & Müller problem 1, 1D".into(),
         ..Section::default()
@@ -399,35 +434,8 @@ fn mm1_1d(ctx: &Ctx) -> Result<Section, String> {
         o[1],
         o[2]
     );
-    sec.checks.push(Check::new(
-        "order L1(n)",
-        o[0],
-        Cmp::AtLeast,
-        0.5,
-        WHY_ORDER_N,
-    ));
-    sec.checks.push(Check::new(
-        "order L1(v)",
-        o[1],
-        Cmp::AtLeast,
-        0.7,
-        WHY_ORDER_VP,
-    ));
-    sec.checks.push(Check::new(
-        "order L1(P)",
-        o[2],
-        Cmp::AtLeast,
-        0.7,
-        WHY_ORDER_VP,
-    ));
-    sec.checks.push(Check::new(
-        "unphysical particles",
-        runs.iter().map(|r| physical(&r.out.last)).sum(),
-        Cmp::AtMost,
-        0.0,
-        "no NaN, non-positive density or negative pressure at any resolution",
-    ));
-    let _ = best;
+    order_checks(&mut sec, &o);
+    physical_check(&mut sec, &runs);
     sec.plots.push(riemann_plot(
         ctx,
         &c,
@@ -559,34 +567,8 @@ fn mm2_1d(ctx: &Ctx) -> Result<Section, String> {
         o[1],
         o[2]
     );
-    sec.checks.push(Check::new(
-        "order L1(n)",
-        o[0],
-        Cmp::AtLeast,
-        0.5,
-        WHY_ORDER_N,
-    ));
-    sec.checks.push(Check::new(
-        "order L1(v)",
-        o[1],
-        Cmp::AtLeast,
-        0.7,
-        WHY_ORDER_VP,
-    ));
-    sec.checks.push(Check::new(
-        "order L1(P)",
-        o[2],
-        Cmp::AtLeast,
-        0.7,
-        WHY_ORDER_VP,
-    ));
-    sec.checks.push(Check::new(
-        "unphysical particles",
-        runs.iter().map(|r| physical(&r.out.last)).sum(),
-        Cmp::AtMost,
-        0.0,
-        "no NaN, non-positive density or negative pressure at any resolution",
-    ));
+    order_checks(&mut sec, &o);
+    physical_check(&mut sec, &runs);
     sec.plots.push(riemann_plot(
         ctx,
         &c,
@@ -636,27 +618,7 @@ fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         o[2],
         o[3]
     );
-    sec.checks.push(Check::new(
-        "order L1(n)",
-        o[0],
-        Cmp::AtLeast,
-        0.5,
-        WHY_ORDER_N,
-    ));
-    sec.checks.push(Check::new(
-        "order L1(v)",
-        o[1],
-        Cmp::AtLeast,
-        0.7,
-        WHY_ORDER_VP,
-    ));
-    sec.checks.push(Check::new(
-        "order L1(P)",
-        o[2],
-        Cmp::AtLeast,
-        0.7,
-        WHY_ORDER_VP,
-    ));
+    order_checks(&mut sec, &o);
     // SPH carries S_y = h W v_t per particle and does not diffuse it: the v_t jump at the
     // contact stays one particle sharp, and L1(v_t) is the jump times the offset of the
     // nearest particles from the exact contact, which is not monotone in resolution (see the
@@ -693,13 +655,7 @@ fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         1.0,
         "the contact (where v_t jumps from 0.92 to 0) must move at v*: a Lagrangian scheme places it to within one particle spacing",
     ));
-    sec.checks.push(Check::new(
-        "unphysical particles",
-        runs.iter().map(|r| physical(&r.out.last)).sum(),
-        Cmp::AtMost,
-        0.0,
-        "no NaN, non-positive density or negative pressure at any resolution",
-    ));
+    physical_check(&mut sec, &runs);
     sec.plots.push(riemann_plot(
         ctx,
         &c,
