@@ -38,36 +38,25 @@ const RADII: &str = "accretion_radius = 2.1\nboundary_radius = 12.0\nouter_radiu
 
 #[test]
 fn bad_michel_scenes_are_rejected_naming_the_key() {
-    let e = Scene::from_toml(&scene("0.5", RADII, 1000, 1.0), "m.toml")
-        .unwrap_err()
-        .to_string();
+    let err = |spin: &str, radii: &str| {
+        Scene::from_toml(&scene(spin, radii, 1000, 1.0), "m.toml")
+            .unwrap_err()
+            .to_string()
+    };
+    let e = err("0.5", RADII);
     assert!(e.contains("spacetime.spin") && e.contains("0.5"), "{e}");
-    let e = Scene::from_toml(
-        &scene(
-            "0.0",
-            "accretion_radius = 1.5\nboundary_radius = 12.0\nouter_radius = 16.0",
-            1000,
-            1.0,
-        ),
-        "m.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    let e = err(
+        "0.0",
+        "accretion_radius = 1.5\nboundary_radius = 12.0\nouter_radius = 16.0",
+    );
     assert!(
         e.contains("particles.accretion_radius") && e.contains("1.5"),
         "{e}"
     );
-    let e = Scene::from_toml(
-        &scene(
-            "0.0",
-            "accretion_radius = 2.1\nboundary_radius = 20.0\nouter_radius = 16.0",
-            1000,
-            1.0,
-        ),
-        "m.toml",
-    )
-    .unwrap_err()
-    .to_string();
+    let e = err(
+        "0.0",
+        "accretion_radius = 2.1\nboundary_radius = 20.0\nouter_radius = 16.0",
+    );
     assert!(
         e.contains("particles.boundary_radius") && e.contains("20"),
         "{e}"

@@ -80,7 +80,8 @@ impl Michel {
         let (mut lo, mut hi) = ((1e-12f64).ln(), (1e3f64).ln());
         let g = 0.5 * (5f64.sqrt() - 1.0);
         let f = |l: f64| self.residual(r, l.exp());
-        for _ in 0..200 {
+        // 0.618^90 of the 34.5-wide bracket is below 1e-17: round-off.
+        for _ in 0..90 {
             let (a, b) = (hi - g * (hi - lo), lo + g * (hi - lo));
             if f(a) < f(b) {
                 hi = b;
@@ -99,7 +100,8 @@ impl Michel {
                 (l_min, (1e3f64).ln())
             };
             let fa_pos = f(a) > 0.0;
-            for _ in 0..200 {
+            // 2^-64 of the bracket: round-off in ln U.
+            for _ in 0..64 {
                 let mid = 0.5 * (a + b);
                 if (f(mid) > 0.0) == fa_pos {
                     a = mid;

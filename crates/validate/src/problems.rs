@@ -359,6 +359,27 @@ growing like sqrt(t dx)); the density error is dominated by the contact, so its 
 const WHY_ORDER_VP: &str = "v and P are continuous across the contact; with shocks and rarefaction \
 corners, first order is the expected rate; 0.7 allows the pre-asymptotic range of three resolutions";
 
+/// The checks and the profile plot that every normal-velocity Riemann problem ends with.
+fn riemann_finish(
+    ctx: &Ctx,
+    c: &RiemannCase,
+    runs: &[RiemannRun],
+    sol: &riemann::Solution,
+    mut sec: Section,
+) -> Result<Section, String> {
+    let o = orders(runs);
+    order_checks(&mut sec, &o);
+    physical_check(&mut sec, runs);
+    sec.plots.push(riemann_plot(
+        ctx,
+        c,
+        runs.last().ok_or("no runs")?,
+        sol,
+        false,
+    )?);
+    Ok(sec)
+}
+
 /// The convergence-order checks shared by the Riemann problems.
 fn order_checks(sec: &mut Section, o: &[f64; 4]) {
     sec.checks.push(Check::new(
@@ -434,16 +455,7 @@ fn mm1_1d(ctx: &Ctx) -> Result<Section, String> {
         o[1],
         o[2]
     );
-    order_checks(&mut sec, &o);
-    physical_check(&mut sec, &runs);
-    sec.plots.push(riemann_plot(
-        ctx,
-        &c,
-        runs.last().ok_or("no runs")?,
-        &sol,
-        false,
-    )?);
-    Ok(sec)
+    riemann_finish(ctx, &c, &runs, &sol, sec)
 }
 
 fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
@@ -567,16 +579,7 @@ fn mm2_1d(ctx: &Ctx) -> Result<Section, String> {
         o[1],
         o[2]
     );
-    order_checks(&mut sec, &o);
-    physical_check(&mut sec, &runs);
-    sec.plots.push(riemann_plot(
-        ctx,
-        &c,
-        runs.last().ok_or("no runs")?,
-        &sol,
-        false,
-    )?);
-    Ok(sec)
+    riemann_finish(ctx, &c, &runs, &sol, sec)
 }
 
 fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
