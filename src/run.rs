@@ -11,7 +11,7 @@ use grsph_integrate::{
 };
 use grsph_io::scene::{EosSpec, IntegratorKind, KernelKind, ParticlesSpec, Sense, SpacetimeSpec};
 use grsph_io::{Diagnostics, DiagnosticsRow, Scene, Snapshot};
-use grsph_kernel::{CubicSpline, Kernel, QuinticSpline};
+use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, WendlandC2, WendlandC4, WendlandC6};
 use grsph_metric::{
     Flrw, KerrBoyerLindquist, KerrSchild, Metric, Minkowski, OrbitSense, SchwarzschildIsotropic,
     kerr_circular_omega,
@@ -84,19 +84,19 @@ pub fn resolve_passes(scene: &Scene) -> ActivePasses {
 /// Runs a validated scene.
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     match scene.spacetime {
-        SpacetimeSpec::Minkowski => by_dim_flat(Minkowski, scene, opts),
+        SpacetimeSpec::Minkowski => by_dim_flat::<_, AllKernels>(Minkowski, scene, opts),
         SpacetimeSpec::Flrw { t0, exponent } => {
-            by_dim_flat(Flrw::new(t0, exponent).map_err(param)?, scene, opts)
+            by_dim_flat::<_, Splines>(Flrw::new(t0, exponent).map_err(param)?, scene, opts)
         }
-        SpacetimeSpec::SchwarzschildIsotropic { mass } => by_eos::<_, 3>(
+        SpacetimeSpec::SchwarzschildIsotropic { mass } => by_eos::<_, Splines, 3>(
             SchwarzschildIsotropic::new(mass).map_err(param)?,
             scene,
             opts,
         ),
         SpacetimeSpec::KerrSchild { mass, spin } => {
-            by_eos::<_, 3>(KerrSchild::new(mass, spin).map_err(param)?, scene, opts)
+            by_eos::<_, Splines, 3>(KerrSchild::new(mass, spin).map_err(param)?, scene, opts)
         }
-        SpacetimeSpec::KerrBoyerLindquist { mass, spin } => by_eos::<_, 3>(
+        SpacetimeSpec::KerrBoyerLindquist { mass, spin } => by_eos::<_, Splines, 3>(
             KerrBoyerLindquist::new(mass, spin).map_err(param)?,
             scene,
             opts,
@@ -123,22 +123,23 @@ fn prepare_out_dir(dir: &Path, overwrite: bool) -> Result<(), RunError> {
 
 /// Flat-space scenes may be 1, 2 or 3 dimensional; black-hole scenes are 3D (checked by
 /// `Scene::validate`), so only D = 3 is instantiated for them.
-fn by_dim_flat<M: Metric>(
+fn by_dim_flat<M: Metric, Ks: KernelSet>(
     metric: M,
     scene: &Scene,
     opts: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     match scene.dimension {
-        1 => by_eos::<M, 1>(metric, scene, opts),
-        2 => by_eos::<M, 2>(metric, scene, opts),
-        _ => by_eos::<M, 3>(metric, scene, opts),
+        1 => by_eos::<M, Ks, 1>(metric, scene, opts),
+        2 => by_eos::<M, Ks, 2>(metric, scene, opts),
+        _ => by_eos::<M, Ks, 3>(metric, scene, opts),
     }
 }
 
 /// Each combination below is a separate monomorphised simulation; to keep build times sane on
 /// small machines the polytrope (a self-gravitating-star EOS) is instantiated in 3D only
-/// (`Scene::validate` rejects it elsewhere).
-fn by_eos<M: Metric, const D: usize>(
+/// (`Scene::validate` rejects it elsewhere), and the Wendland kernels (the kernel set `Ks`)
+/// with the ideal gas on Minkowski only.
+fn by_eos<M: Metric, Ks: KernelSet, const D: usize>(
     metric: M,
     scene: &Scene,
     opts: &RunOptions,
@@ -146,10 +147,10 @@ fn by_eos<M: Metric, const D: usize>(
     match scene.eos {
         EosSpec::Dust => run_dust(metric, scene, opts),
         EosSpec::IdealGas { gamma } => {
-            by_kernel::<M, IdealGas, D>(metric, IdealGas { gamma }, scene, opts)
+            Ks::by_kernel::<M, IdealGas, D>(metric, IdealGas { gamma }, scene, opts)
         }
         EosSpec::Polytrope { k, gamma } if D == 3 => {
-            by_kernel::<M, Polytrope, 3>(metric, Polytrope { k, gamma }, scene, opts)
+            Splines::by_kernel::<M, Polytrope, 3>(metric, Polytrope { k, gamma }, scene, opts)
         }
         EosSpec::Polytrope { .. } => Err(RunError::Setup(
             "the polytropic EOS needs dimension = 3".into(),
@@ -157,18 +158,62 @@ fn by_eos<M: Metric, const D: usize>(
     }
 }
 
-fn by_kernel<M: Metric, E: Eos, const D: usize>(
-    metric: M,
-    eos: E,
-    scene: &Scene,
-    opts: &RunOptions,
-) -> Result<RunSummary, RunError> {
-    match scene.kernel.kind {
-        KernelKind::M4 => {
-            by_dissipation::<M, CubicSpline, E, D>(metric, CubicSpline, eos, scene, opts)
+/// Which kernels a spacetime-EOS combination is compiled with.
+trait KernelSet {
+    fn by_kernel<M: Metric, E: Eos, const D: usize>(
+        metric: M,
+        eos: E,
+        scene: &Scene,
+        opts: &RunOptions,
+    ) -> Result<RunSummary, RunError>;
+}
+
+/// The B-splines M4 and M6 (every spacetime and EOS).
+struct Splines;
+
+/// The B-splines and the Wendland kernels (Minkowski, ideal gas).
+struct AllKernels;
+
+impl KernelSet for Splines {
+    fn by_kernel<M: Metric, E: Eos, const D: usize>(
+        metric: M,
+        eos: E,
+        scene: &Scene,
+        opts: &RunOptions,
+    ) -> Result<RunSummary, RunError> {
+        match scene.kernel.kind {
+            KernelKind::M4 => {
+                by_dissipation::<M, CubicSpline, E, D>(metric, CubicSpline, eos, scene, opts)
+            }
+            KernelKind::M6 => {
+                by_dissipation::<M, QuinticSpline, E, D>(metric, QuinticSpline, eos, scene, opts)
+            }
+            other => Err(RunError::Setup(format!(
+                "kernel.kind = \"{}\" is compiled for Minkowski spacetime with the ideal gas only",
+                other.name()
+            ))),
         }
-        KernelKind::M6 => {
-            by_dissipation::<M, QuinticSpline, E, D>(metric, QuinticSpline, eos, scene, opts)
+    }
+}
+
+impl KernelSet for AllKernels {
+    fn by_kernel<M: Metric, E: Eos, const D: usize>(
+        metric: M,
+        eos: E,
+        scene: &Scene,
+        opts: &RunOptions,
+    ) -> Result<RunSummary, RunError> {
+        match scene.kernel.kind {
+            KernelKind::WendlandC2 => {
+                by_dissipation::<M, WendlandC2, E, D>(metric, WendlandC2, eos, scene, opts)
+            }
+            KernelKind::WendlandC4 => {
+                by_dissipation::<M, WendlandC4, E, D>(metric, WendlandC4, eos, scene, opts)
+            }
+            KernelKind::WendlandC6 => {
+                by_dissipation::<M, WendlandC6, E, D>(metric, WendlandC6, eos, scene, opts)
+            }
+            _ => Splines::by_kernel::<M, E, D>(metric, eos, scene, opts),
         }
     }
 }
@@ -428,12 +473,27 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
                 .fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
             (lo, hi, d.con2prim_iterations)
         },
-        |sys, t, st, ids, nu| match &mut inflow {
-            Some(b) => b.apply(sys, t, st, ids, nu),
-            None => Ok(false),
+        |sys, t, step_no, st, ids, nu| {
+            let changed = match &mut inflow {
+                Some(b) => b.apply(sys, t, st, ids, nu)?,
+                None => false,
+            };
+            // Keyed on the step number (not on the lists' history) so that a run restarted
+            // from a checkpoint reorders on the same steps and stays bitwise identical.
+            if step_no % REORDER_EVERY == 0 {
+                let perm = sys.reorder_morton(st);
+                grsph_sph_gr::permute(perm, ids);
+                grsph_sph_gr::permute(perm, nu);
+            }
+            Ok(changed)
         },
     )
 }
+
+/// Fluid particles are re-sorted along a Morton curve every this many steps (and the
+/// candidate neighbour lists rebuilt): often enough that the memory order follows the flow,
+/// rarely enough that the extra rebuild costs little.
+const REORDER_EVERY: u64 = 32;
 
 /// One step of the scene's integrator.
 #[allow(clippy::too_many_arguments)]
@@ -716,7 +776,7 @@ fn run_dust<M: Metric>(
             (lo, hi, 0)
         },
         // Test particles are never added or removed.
-        |_, _, _, _, _| Ok(false),
+        |_, _, _, _, _, _| Ok(false),
     )
 }
 
@@ -798,6 +858,7 @@ fn time_loop<S, Step>(
     mut boundary: impl FnMut(
         &mut S,
         f64,
+        u64,
         &mut State,
         &mut Vec<u64>,
         &mut Vec<f64>,
@@ -909,7 +970,7 @@ where
         t += dt;
         step_no += 1;
         // Boundaries that add or remove particles act between steps.
-        if boundary(sys, t, st, &mut ids, &mut nu)? {
+        if boundary(sys, t, step_no, st, &mut ids, &mut nu)? {
             rates = State::zeros(st.len());
             ws = Workspace::new(st);
         }

@@ -62,10 +62,23 @@ fn wall_shock(w: f64) -> f64 {
     }
     sys.rhs(t, &st, &mut rates).unwrap();
     let d = &sys.derived;
-    assert!(
-        d.p.iter().all(|&p| p.is_finite() && p > 0.0),
-        "W = {w}: non-positive pressure"
-    );
+    // Upstream, the cold stream's internal energy is at the round-off floor of the evolved
+    // variables: h follows from e^2 - S^2 ~ (e - |S|) 2W, and one ulp of e ~ W moves h by
+    // about 2 W^2 eps = 2.2e-6 at W = 1e5, against Gamma u = 2.5e-6. There con2prim's cold
+    // limit may set P = 0 (and a single ulp of summation order decides where). Behind the
+    // shock (|x| < V_s t, u ~ W) the pressure must be positive; everywhere finite and >= 0.
+    let v_s = (gamma - 1.0) * w * v / (w + 1.0);
+    for a in 0..n {
+        let p = d.p[a];
+        assert!(p.is_finite() && p >= 0.0, "W = {w}: particle {a}: P = {p}");
+        if st.x[0][a].abs() < 0.9 * v_s * t {
+            assert!(
+                p > 0.0,
+                "W = {w}: shocked particle {a} at x = {}: P = {p}",
+                st.x[0][a]
+            );
+        }
+    }
     let inner: Vec<f64> = (0..n)
         .filter(|&a| st.x[0][a].abs() < 0.05)
         .map(|a| d.n[a])

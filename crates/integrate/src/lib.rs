@@ -319,6 +319,15 @@ impl TimestepControl {
     /// The step for per-particle length scales `h`, signal speeds `v_sig` and accelerations
     /// `acc` (magnitudes). Returns `max` (or the fixed dt) when no particle constrains it.
     pub fn dt(&self, h: &[f64], v_sig: &[f64], acc: &[f64]) -> f64 {
+        // `acc` may be empty when the acceleration criterion is off.
+        self.dt_by(h.len(), |a| {
+            (h[a], v_sig[a], acc.get(a).copied().unwrap_or(0.0))
+        })
+    }
+
+    /// As [`TimestepControl::dt`], with particle a's (h, v_sig, |acceleration|) from `f(a)`
+    /// (so that callers need not build arrays).
+    pub fn dt_by(&self, n: usize, f: impl Fn(usize) -> (f64, f64, f64)) -> f64 {
         match *self {
             TimestepControl::Fixed(dt) => dt,
             TimestepControl::Adaptive {
@@ -327,12 +336,13 @@ impl TimestepControl {
                 max,
             } => {
                 let mut dt = max;
-                for a in 0..h.len() {
-                    if v_sig[a] > 0.0 {
-                        dt = dt.min(courant * h[a] / v_sig[a]);
+                for a in 0..n {
+                    let (h, v_sig, acc) = f(a);
+                    if v_sig > 0.0 {
+                        dt = dt.min(courant * h / v_sig);
                     }
-                    if accel > 0.0 && acc[a] > 0.0 {
-                        dt = dt.min(accel * (h[a] / acc[a]).sqrt());
+                    if accel > 0.0 && acc > 0.0 {
+                        dt = dt.min(accel * (h / acc).sqrt());
                     }
                 }
                 dt

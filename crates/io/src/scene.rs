@@ -150,23 +150,56 @@ impl Default for KernelSpec {
     }
 }
 
-/// Kernels selectable from a scene.
+/// Kernels selectable from a scene. The Wendland kernels are compiled for Minkowski
+/// spacetime with the ideal-gas EOS only (each kernel is a separate monomorphised simulation;
+/// `Scene::validate` rejects other combinations).
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 pub enum KernelKind {
     /// Cubic B-spline, support 2h.
     M4,
     /// Quintic B-spline, support 3h.
     M6,
+    /// Wendland C2, support 2h.
+    #[serde(rename = "wendland_c2")]
+    WendlandC2,
+    /// Wendland C4, support 2h.
+    #[serde(rename = "wendland_c4")]
+    WendlandC4,
+    /// Wendland C6, support 2h.
+    #[serde(rename = "wendland_c6")]
+    WendlandC6,
 }
 
 impl KernelKind {
     /// The usual eta: 1.2 for M4 (about 5, 30 and 58 neighbours in 1, 2, 3D) and 1.0 for M6
-    /// (6, 28 and 113 neighbours).
+    /// (6, 28 and 113 neighbours). For the Wendland kernels (support 2h), which are free of
+    /// the pairing instability at any neighbour number (Dehnen & Aly 2012), eta grows with the
+    /// order so that the smoother kernels get the larger neighbour numbers they need for a
+    /// small density error: C2 1.3 (about 74 neighbours in 3D), C4 1.5 (113), C6 1.7 (165).
     pub fn default_eta(self, _d: usize) -> f64 {
         match self {
             KernelKind::M4 => 1.2,
             KernelKind::M6 => 1.0,
+            KernelKind::WendlandC2 => 1.3,
+            KernelKind::WendlandC4 => 1.5,
+            KernelKind::WendlandC6 => 1.7,
         }
+    }
+
+    /// The name used in scene files.
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelKind::M4 => "M4",
+            KernelKind::M6 => "M6",
+            KernelKind::WendlandC2 => "wendland_c2",
+            KernelKind::WendlandC4 => "wendland_c4",
+            KernelKind::WendlandC6 => "wendland_c6",
+        }
+    }
+
+    /// True for the kernels compiled for every spacetime and EOS (the B-splines).
+    pub fn everywhere(self) -> bool {
+        matches!(self, KernelKind::M4 | KernelKind::M6)
     }
 }
 
@@ -595,6 +628,7 @@ impl Scene {
                 }
             }
         }
+        let dust_eos = matches!(self.eos, EosSpec::Dust);
         match self.eos {
             EosSpec::IdealGas { gamma } => check_gamma(&bad, "eos.gamma", gamma)?,
             EosSpec::Polytrope { k, gamma } => {
@@ -612,6 +646,16 @@ impl Scene {
         }
         if let Some(eta) = self.kernel.eta {
             pos("kernel.eta", eta)?;
+        }
+        let wendland_ok = matches!(self.spacetime, SpacetimeSpec::Minkowski)
+            && matches!(self.eos, EosSpec::IdealGas { .. });
+        if !(self.kernel.kind.everywhere() || dust_eos || wendland_ok) {
+            return Err(bad(
+                "kernel.kind",
+                self.kernel.kind.name().into(),
+                "the Wendland kernels are compiled for spacetime.kind = \"minkowski\" with \
+                 eos.kind = \"ideal_gas\" only (use M4 or M6 elsewhere)",
+            ));
         }
         let dust = matches!(self.eos, EosSpec::Dust);
         let state = |key: &str, s: &FluidState| -> Result<(), SceneError> {

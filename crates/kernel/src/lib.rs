@@ -69,6 +69,16 @@ pub trait Kernel: Copy + Send + Sync + core::fmt::Debug + Default {
         }
     }
 
+    /// dW/dr alone, from r and 1 / h (the pair loop's need; the same arithmetic as
+    /// [`Kernel::eval`]'s `dw_dr` when `inv_h = 1 / h`).
+    #[inline]
+    fn dw_dr_inv<const D: usize>(&self, r: f64, inv_h: f64) -> f64 {
+        let q = r * inv_h;
+        let (_, df) = self.shape::<D>(q);
+        let norm = self.sigma::<D>() * inv_h.powi(D as i32);
+        norm * inv_h * df
+    }
+
     /// W(r, h) alone.
     #[inline]
     fn w<const D: usize>(&self, r: f64, h: f64) -> f64 {

@@ -31,7 +31,7 @@ pub use params::{
     Dissipation, DissipationModel, DissipationParams, FullDissipation, Ideal, SphParams,
 };
 pub use state::{Derived, State};
-pub use system::{PairTerms, Sph, char_speeds};
+pub use system::{PairTerms, Sph, char_speeds, permute};
 
 use grsph_metric::DomainError;
 use grsph_neighbors::NeighborError;

@@ -61,6 +61,11 @@ pub struct SphParams {
     pub grad_h: bool,
     /// Relative tolerance of the h-N iteration.
     pub h_tol: f64,
+    /// Skin of the reused candidate neighbour lists, as a fraction of the kernel support: each
+    /// list reaches (1 + skin) R h and is rebuilt once h growth plus twice the largest
+    /// displacement eat that margin. Larger skins mean fewer rebuilds but longer lists
+    /// (memory and pair-loop work grow like (1 + skin)^D). Results do not depend on it.
+    pub skin: f64,
     /// con2prim settings.
     pub con2prim: Con2PrimParams,
     /// Dissipation settings.
@@ -73,6 +78,7 @@ impl Default for SphParams {
             eta: 1.2,
             grad_h: true,
             h_tol: 1e-12,
+            skin: 0.15,
             con2prim: Con2PrimParams::default(),
             dissipation: DissipationParams::default(),
         }

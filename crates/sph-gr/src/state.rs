@@ -97,6 +97,10 @@ pub struct Derived {
     /// Largest characteristic coordinate speed along the D coordinate axes (for the Courant
     /// condition).
     pub v_char: Vec<f64>,
+    /// 1 / h (for the pair loop).
+    pub inv_h: Vec<f64>,
+    /// P sqrt(-g) / (Omega N^2), the pressure factor of eqs. (30) and (39).
+    pub p_tilde: Vec<f64>,
     /// dN/dt of eq. (19), the compression rate that drives the viscosity switch.
     pub dn_dt: Vec<f64>,
     /// Pressure of the previous evaluation (con2prim's starting guess).
@@ -128,14 +132,16 @@ impl Derived {
             shift,
             gamma_up,
             v_char,
+            inv_h,
+            p_tilde,
             dn_dt,
             p_guess,
             cold_limit_count: _,
             con2prim_iterations: _,
         } = self;
         for a in [
-            h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, dn_dt,
-            p_guess,
+            h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, inv_h,
+            p_tilde, dn_dt, p_guess,
         ] {
             a.resize(n, 0.0);
         }

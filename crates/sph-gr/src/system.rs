@@ -8,7 +8,7 @@ use crate::params::{DissipationModel, SphParams};
 use crate::state::{Derived, State};
 use grsph_kernel::Kernel;
 use grsph_metric::Metric;
-use grsph_neighbors::{BoxDomain, NeighborList, Scratch, Search};
+use grsph_neighbors::{BoxDomain, NeighborList};
 use rayon::prelude::*;
 use std::marker::PhantomData;
 
@@ -31,9 +31,16 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     pub nu: Vec<f64>,
     /// Quantities derived in the last right-hand-side evaluation.
     pub derived: Derived,
-    /// Neighbour lists of the last evaluation.
+    /// Candidate neighbour lists (CSR, rows sorted): for each a, a superset of the b with
+    /// |r_ab| < max(R h_a, R h_b), reused across evaluations (see [`Sph::density`]).
     pub neighbors: NeighborList,
     points: Vec<[f64; D]>,
+    cache: CandidateCache<D>,
+    h_work: Work<HSolution>,
+    prim_work: Work<Result<PrimOut, SphError>>,
+    order: Work<(u64, u32)>,
+    perm: Work<u32>,
+    permute_tmp: Work<f64>,
     _dissipation: PhantomData<Dm>,
 }
 
@@ -105,6 +112,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             derived,
             neighbors: NeighborList::default(),
             points: Vec::new(),
+            cache: CandidateCache::default(),
+            h_work: Work::default(),
+            prim_work: Work::default(),
+            order: Work::default(),
+            perm: Work::default(),
+            permute_tmp: Work::default(),
             _dissipation: PhantomData,
         })
     }
@@ -140,8 +153,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         Ok(())
     }
 
-    /// Solves eqs. (14) and (15) together for each particle's h and N, computes Omega (18), and
-    /// rebuilds the neighbour lists with the new h.
+    /// Solves eqs. (14) and (15) together for each particle's h and N and computes Omega (18).
+    ///
+    /// The sums run over cached candidate lists (`self.neighbors`): for each a, every b with
+    /// |r_ab| < max(C_a, C_b) at the positions of the last rebuild, where the reach is
+    /// C_a = (1 + skin) R h_a. They stay complete (every b with |r_ab| < max(R h_a, R h_b) is
+    /// listed) while R h_a + 2 d_max <= C_a for every a, d_max being the largest displacement
+    /// since the rebuild; the lists are rebuilt from a k-d tree when that fails. Kernel terms of
+    /// listed pairs beyond both supports are exactly zero and the lists are sorted, so every sum
+    /// is bitwise the one over the exact neighbours, whenever the lists were built.
     pub fn density(&mut self, state: &State) -> Result<(), SphError> {
         let n = self.len();
         if state.len() != n {
@@ -158,60 +178,109 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             self.points.push(p);
         }
         crate::passes::bump(|c| c.density += 1);
+        let mut work = std::mem::take(&mut self.h_work.0);
+        work.resize(n, HSolution::default());
+        let result = self.density_into(&mut work);
+        self.h_work.0 = work;
+        result
+    }
+
+    fn density_into(&mut self, work: &mut [HSolution]) -> Result<(), SphError> {
+        let n = self.len();
         let support = K::SUPPORT;
-        let h_max = self.derived.h.iter().fold(0.0f64, |m, &h| m.max(h));
-        let mut radius = support * 2.0 * h_max;
-        for attempt in 0..8 {
-            let capped = self.cap_radius(radius);
-            let search = Search::new(&self.points, self.domain, capped)?;
-            let results: Vec<Result<HSolution, DensityFail>> = (0..n)
-                .into_par_iter()
-                .map_init(
-                    || (Scratch::default(), Vec::new(), Vec::new()),
-                    |(scratch, cand, dist), a| self.solve_h(&search, a, scratch, cand, dist),
-                )
-                .collect();
+        for attempt in 0..16 {
+            let mut fresh = false;
+            if !self.cache.valid_for(n) {
+                self.rebuild_candidates()?;
+                fresh = true;
+            }
+            let d_max = self.cache.max_displacement(&self.points, &self.domain);
+            let this = &*self;
+            work.par_iter_mut()
+                .enumerate()
+                .for_each(|(a, slot)| *slot = this.solve_h(a, d_max));
+            // Grow the reach of the particles whose iteration left their lists, or whose lists
+            // no longer cover R h_a after the displacement.
             let mut grow = false;
-            for (a, r) in results.iter().enumerate() {
-                match r {
-                    Ok(_) => {}
-                    Err(DensityFail::NeedRadius) => grow = true,
-                    Err(DensityFail::NoRoot { h }) => {
+            for (a, sol) in work.iter().enumerate() {
+                match sol.status {
+                    HStatus::Converged => {}
+                    HStatus::NeedReach => grow = true,
+                    HStatus::NoRoot => {
                         return Err(SphError::Density {
                             particle: a,
-                            h: *h,
+                            h: sol.h,
                             reason: "no smoothing length satisfies h = eta (nu / N)^(1/D)",
                         });
                     }
                 }
             }
             if grow {
-                if capped < radius || attempt == 7 {
+                if fresh && self.cache.capped {
+                    let a = work
+                        .iter()
+                        .position(|s| s.status == HStatus::NeedReach)
+                        .unwrap_or(0);
                     return Err(SphError::Density {
-                        particle: results.iter().position(Result::is_err).unwrap_or(0),
-                        h: radius / support,
+                        particle: a,
+                        h: work[a].h,
                         reason: "the smoothing length would exceed half the periodic box",
                     });
                 }
-                radius *= 2.0;
+                if attempt == 15 {
+                    break;
+                }
+                // Rebuild around the best h known for every particle: the roots found and,
+                // for the others, where their iteration left the lists.
+                for (a, sol) in work.iter().enumerate() {
+                    self.derived.h[a] = sol.h;
+                }
+                self.cache.invalidate();
                 continue;
             }
-            let mut gather = Vec::with_capacity(n);
-            for (a, r) in results.into_iter().enumerate() {
-                let Ok(sol) = r else {
-                    unreachable!("errors were returned above")
-                };
+            for (a, sol) in work.iter().enumerate() {
                 self.derived.h[a] = sol.h;
                 self.derived.n_comp[a] = sol.n_comp;
                 self.derived.omega[a] = sol.omega;
-                gather.push(sol.gather);
             }
-            // The candidates within R h_a are the gather half of the neighbour lists; adding
-            // the scatter half (b with |r_ab| < R h_b) completes them.
-            self.neighbors = NeighborList::from_gather(&gather);
+            let _ = support;
             return Ok(());
         }
-        unreachable!("the loop returns within 8 attempts")
+        Err(SphError::Density {
+            particle: 0,
+            h: self.derived.h.first().copied().unwrap_or(0.0),
+            reason: "the candidate lists could not be made to cover the smoothing lengths",
+        })
+    }
+
+    /// Rebuilds the candidate lists with reach C_a = (1 + skin) R h_a (capped below half a
+    /// periodic box), from a k-d tree over the current positions.
+    fn rebuild_candidates(&mut self) -> Result<(), SphError> {
+        let support = K::SUPPORT;
+        let cap = self.cap_radius(f64::INFINITY);
+        let grow = 1.0 + self.params.skin;
+        let mut capped = false;
+        self.cache.reach.clear();
+        for &h in &self.derived.h {
+            let mut c = grow * support * h;
+            if c > cap {
+                c = cap;
+                capped = true;
+            }
+            self.cache.reach.push(c);
+        }
+        self.neighbors = grsph_neighbors::build_neighbor_list(
+            &self.points,
+            &self.cache.reach,
+            1.0,
+            self.domain,
+        )?;
+        self.cache.origin.clear();
+        self.cache.origin.extend_from_slice(&self.points);
+        self.cache.capped = capped;
+        self.cache.rebuilds += 1;
+        crate::passes::bump(|c| c.neighbour_rebuilds += 1);
+        Ok(())
     }
 
     fn cap_radius(&self, r: f64) -> f64 {
@@ -228,53 +297,51 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// Newton-Raphson from the previous h with F'(h) = sum_b nu_b dW/dh + D nu_a eta^D / h^(D+1),
     /// safeguarded by bisection once the root is bracketed. F < 0 as h -> 0 (only the
     /// self-contribution, checked in `new`) and F > 0 for h large enough, so a root exists.
-    fn solve_h(
-        &self,
-        search: &Search<D>,
-        a: usize,
-        scratch: &mut Scratch<D>,
-        cand: &mut Vec<u32>,
-        dist: &mut Vec<f64>,
-    ) -> Result<HSolution, DensityFail> {
+    /// The sums run over the cached candidates; a root beyond their reach
+    /// (R h + 2 d_max > C_a) asks for a rebuild.
+    fn solve_h(&self, a: usize, d_max: f64) -> HSolution {
+        SCRATCH.with_borrow_mut(|scratch| self.solve_h_with(a, d_max, scratch))
+    }
+
+    fn solve_h_with(&self, a: usize, d_max: f64, sc: &mut HScratch) -> HSolution {
         let support = K::SUPPORT;
         let nu_a = self.nu[a];
         let eta_d = self.params.eta.powi(D as i32);
         let mut h = self.derived.h[a];
-        // Candidates within 1.15 R h_prev cover the usual change of h in one step; a larger
-        // change triggers a wider query.
-        let mut h_search = 1.15 * h;
+        // h may reach h_limit before the lists stop covering its support.
+        let h_limit = (self.cache.reach[a] - 2.0 * d_max) / support;
+        if !(h <= h_limit) {
+            return HSolution::need_reach(h);
+        }
+        // Distances to the candidates, in list order, for those that can matter: the self term
+        // and b within the reach that remains valid.
+        sc.r.clear();
+        sc.nu.clear();
+        let xa = &self.points[a];
+        let r_keep = support * h_limit;
+        // The self term goes where a falls in the sorted list.
+        let mut self_pending = true;
+        for &b in self.neighbors.neighbors(a) {
+            let b = b as usize;
+            if self_pending && b > a {
+                sc.r.push(0.0);
+                sc.nu.push(nu_a);
+                self_pending = false;
+            }
+            let d = self.domain.separation(xa, &self.points[b]);
+            let r2: f64 = d.iter().map(|c| c * c).sum();
+            if r2 < r_keep * r_keep {
+                sc.r.push(r2.sqrt());
+                sc.nu.push(self.nu[b]);
+            }
+        }
+        if self_pending {
+            sc.r.push(0.0);
+            sc.nu.push(nu_a);
+        }
         let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
-        let mut queried_for = 0.0;
         for _ in 0..500 {
-            if h_search > queried_for {
-                if support * h_search > search.max_radius() {
-                    return Err(DensityFail::NeedRadius);
-                }
-                cand.clear();
-                dist.clear();
-                search.within(
-                    &self.points,
-                    &self.points[a],
-                    support * h_search,
-                    scratch,
-                    cand,
-                );
-                // Sorting makes the sums independent of the tree's visiting order.
-                cand.sort_unstable();
-                for &b in cand.iter() {
-                    let d = self
-                        .domain
-                        .separation(&self.points[a], &self.points[b as usize]);
-                    dist.push(d.iter().map(|c| c * c).sum::<f64>().sqrt());
-                }
-                queried_for = h_search;
-            }
-            let (mut nsum, mut dnsum) = (0.0, 0.0);
-            for (&b, &r) in cand.iter().zip(dist.iter()) {
-                let k = self.kernel.eval::<D>(r, h);
-                nsum += self.nu[b as usize] * k.w;
-                dnsum += self.nu[b as usize] * k.dw_dh;
-            }
+            let (nsum, dnsum) = self.kernel_sums(sc, h);
             let target = nu_a * eta_d / h.powi(D as i32);
             let f = nsum - target;
             let df = dnsum + D as f64 * target / h;
@@ -283,8 +350,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             } else {
                 hi = hi.min(h);
             }
+            // Converged when the Newton step is below the tolerance; tested before the
+            // bracket, which at the root itself can no longer hold the (round-off) step.
+            let converged = (f / df).abs() <= self.params.h_tol * h;
             let mut next = h - f / df;
-            if !(next > lo && next < hi && next.is_finite()) {
+            if !(converged || (next > lo && next < hi && next.is_finite())) {
                 // Outside the bracket: bisect, or, with no upper bound yet, grow h gently
                 // (doubling overshot at open boundaries of narrow periodic boxes, where the
                 // search radius cannot follow).
@@ -294,34 +364,77 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     1.25 * h
                 };
             }
-            let converged = (next - h).abs() <= self.params.h_tol * h;
-            if converged {
+            if converged || (next - h).abs() <= self.params.h_tol * h {
                 // eq. (18) with dh/dN = -h / (D N).
                 let omega = if self.params.grad_h {
                     1.0 + h / (D as f64 * nsum) * dnsum
                 } else {
                     1.0
                 };
-                let r_max = support * h;
-                let gather = cand
-                    .iter()
-                    .zip(dist.iter())
-                    .filter(|&(&b, &r)| r < r_max && b as usize != a)
-                    .map(|(&b, _)| b)
-                    .collect();
-                return Ok(HSolution {
+                return HSolution {
                     h,
                     n_comp: nsum,
                     omega,
-                    gather,
-                });
+                    status: HStatus::Converged,
+                };
             }
             h = next;
-            if h > h_search {
-                h_search = 1.2 * h;
+            // Every iterate's sums must be complete, or the path (and so the root found)
+            // would depend on the lists.
+            if h > h_limit {
+                return HSolution::need_reach(h);
             }
         }
-        Err(DensityFail::NoRoot { h })
+        HSolution {
+            h,
+            status: HStatus::NoRoot,
+            ..HSolution::default()
+        }
+    }
+
+    /// sum_b nu_b W(r_b, h) and sum_b nu_b dW/dh(r_b, h) over the candidates inside the
+    /// support, r_b < R h. Those are first gathered, in list order, into `sc.rs`/`sc.nus`: the
+    /// summed set and its order are then the same whatever superset the lists hold, so the
+    /// four-lane sums below (term i in lane i mod 4) do not depend on when the lists were
+    /// rebuilt, nor on the number of threads.
+    #[inline]
+    fn kernel_sums(&self, sc: &mut HScratch, h: f64) -> (f64, f64) {
+        let r_max = K::SUPPORT * h;
+        sc.rs.clear();
+        sc.nus.clear();
+        for (&r, &nu) in sc.r.iter().zip(&sc.nu) {
+            if r < r_max {
+                sc.rs.push(r);
+                sc.nus.push(nu);
+            }
+        }
+        let inv_h = 1.0 / h;
+        let norm = self.kernel.sigma::<D>() * inv_h.powi(D as i32);
+        let norm1 = norm * inv_h;
+        let mut s = [0.0f64; 4];
+        let mut ds = [0.0f64; 4];
+        let rc = sc.rs.chunks_exact(4);
+        let nc = sc.nus.chunks_exact(4);
+        let (r_tail, nu_tail) = (rc.remainder(), nc.remainder());
+        for (r4, nu4) in rc.zip(nc) {
+            for l in 0..4 {
+                let q = r4[l] * inv_h;
+                let (f, df) = self.kernel.shape::<D>(q);
+                s[l] += nu4[l] * f;
+                ds[l] += nu4[l] * (D as f64 * f + q * df);
+            }
+        }
+        for (l, (&r, &nu)) in r_tail.iter().zip(nu_tail).enumerate() {
+            let q = r * inv_h;
+            let (f, df) = self.kernel.shape::<D>(q);
+            s[l] += nu * f;
+            ds[l] += nu * (D as f64 * f + q * df);
+        }
+        // W = norm f and dW/dh = -norm1 (D f + q f'), as in Kernel::eval.
+        (
+            norm * ((s[0] + s[1]) + (s[2] + s[3])),
+            -norm1 * ((ds[0] + ds[1]) + (ds[2] + ds[3])),
+        )
     }
 
     /// con2prim for every particle, with the metric evaluated once per particle; stores the
@@ -337,24 +450,31 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             crate::passes::bump(|c| c.dtg += 1);
         }
         let params = self.params.con2prim;
-        let results: Vec<Result<PrimOut, SphError>> = (0..n)
-            .into_par_iter()
-            .map(|a| {
-                let m = evaluate_at(&self.metric, t, state, a)?;
+        let mut results = std::mem::take(&mut self.prim_work.0);
+        results.resize_with(n, || {
+            Err(SphError::SizeMismatch {
+                state: 0,
+                particles: 0,
+            })
+        });
+        let this = &*self;
+        results.par_iter_mut().enumerate().for_each(|(a, slot)| {
+            *slot = (|| {
+                let s = this;
+                let m = evaluate_at(&s.metric, t, state, a)?;
                 let cons = Conserved {
-                    n_comp: self.derived.n_comp[a],
+                    n_comp: s.derived.n_comp[a],
                     s_dn: [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]],
                     e: state.e[a],
                 };
-                let guess = self.derived.p_guess[a];
+                let guess = s.derived.p_guess[a];
                 let guess = if guess > 0.0 { Some(guess) } else { None };
-                let prim =
-                    con2prim(&self.eos, &cons, &m.split, guess, &params).map_err(|source| {
-                        SphError::Con2Prim {
-                            particle: a,
-                            source,
-                        }
-                    })?;
+                let prim = con2prim(&s.eos, &cons, &m.split, guess, &params).map_err(|source| {
+                    SphError::Con2Prim {
+                        particle: a,
+                        source,
+                    }
+                })?;
                 // Gravity: (sqrt(-g) / 2N) T^{mu nu} d g_{mu nu} with
                 // T^{mu nu} = n h U^mu U^nu + P g^{mu nu}, U^mu = Theta (1, v^i), and
                 // sqrt(-g) n h Theta^2 / (2N) = h Theta / 2 since N = sqrt(-g) Theta n (eq. 11).
@@ -380,7 +500,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                         grav_t = contract(&m.derivs.dg_dt);
                     }
                 }
-                let cs = self.eos.sound_speed2(prim.n, prim.u).sqrt();
+                let cs = s.eos.sound_speed2(prim.n, prim.u).sqrt();
                 let g = &m.split.gamma_up;
                 let mut v_char = 0.0f64;
                 for k in 0..D {
@@ -408,13 +528,24 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     cs,
                     v_char,
                 })
-            })
-            .collect();
+            })();
+        });
         let d = &mut self.derived;
         d.cold_limit_count = 0;
         d.con2prim_iterations = 0;
-        for (a, r) in results.into_iter().enumerate() {
-            let o = r?;
+        for a in 0..n {
+            let o = match &results[a] {
+                Ok(o) => *o,
+                Err(_) => {
+                    let placeholder = Err(SphError::SizeMismatch {
+                        state: 0,
+                        particles: 0,
+                    });
+                    let e = std::mem::replace(&mut results[a], placeholder);
+                    self.prim_work.0 = results;
+                    return Err(e.expect_err("matched Err above"));
+                }
+            };
             d.n[a] = o.prim.n;
             d.u[a] = o.prim.u;
             d.p[a] = o.prim.p;
@@ -426,6 +557,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             d.lapse[a] = o.alpha;
             d.lorentz[a] = o.prim.lorentz;
             d.v_char[a] = o.v_char;
+            d.inv_h[a] = 1.0 / d.h[a];
+            d.p_tilde[a] = o.prim.p * o.sqrt_g / (d.omega[a] * d.n_comp[a] * d.n_comp[a]);
             d.cold_limit_count += usize::from(o.prim.cold_limit);
             d.con2prim_iterations += u64::from(o.prim.iterations);
             for k in 0..3 {
@@ -440,6 +573,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             // eq. (39): de/dt gets -(sqrt(-g) / 2N) T^{mu nu} d_t g_{mu nu}.
             out.e[a] = -o.grav_t;
         }
+        self.prim_work.0 = results;
         Ok(())
     }
 
@@ -504,7 +638,73 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.derived.resize(m);
         self.derived.h = h;
         self.derived.p_guess = p_guess;
+        self.cache.invalidate();
         Ok(m)
+    }
+
+    /// Sorts the particles along a Morton (Z-order) curve of their wrapped positions, so that
+    /// particles close in space are close in memory (the k-d tree queries and the pair loops
+    /// then walk memory nearly in order). Permutes `state`, the baryon numbers and the h and
+    /// pressure guesses, and invalidates the candidate lists. Returns the permutation: new
+    /// index i holds the particle that had index `perm[i]`; apply it to per-particle data kept
+    /// elsewhere (ids) with [`permute`]. Deterministic: equal codes are ordered by index.
+    pub fn reorder_morton(&mut self, state: &mut State) -> &[u32] {
+        let n = self.len();
+        assert_eq!(
+            state.len(),
+            n,
+            "state and system must have the same particles"
+        );
+        let mut pts = std::mem::take(&mut self.points);
+        pts.clear();
+        for a in 0..n {
+            let mut p: [f64; D] = core::array::from_fn(|k| state.x[k][a]);
+            self.domain.wrap(&mut p);
+            pts.push(p);
+        }
+        // The box per axis: the domain where it is finite, else the particles' extent.
+        let mut lo = [f64::INFINITY; D];
+        let mut hi = [f64::NEG_INFINITY; D];
+        for p in &pts {
+            for k in 0..D {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        for k in 0..D {
+            if self.domain.lo[k].is_finite() && self.domain.hi[k].is_finite() {
+                lo[k] = lo[k].min(self.domain.lo[k]);
+                hi[k] = hi[k].max(self.domain.hi[k]);
+            }
+        }
+        let bits = (63 / D as u32).min(52);
+        let scale = (1u64 << bits) as f64;
+        let keys = &mut self.order.0;
+        keys.clear();
+        for (a, p) in pts.iter().enumerate() {
+            let mut cells = [0u64; D];
+            for k in 0..D {
+                let len = hi[k] - lo[k];
+                let s = if len > 0.0 { (p[k] - lo[k]) / len } else { 0.0 };
+                cells[k] = ((s * scale) as u64).min((1u64 << bits) - 1);
+            }
+            keys.push((morton_code(&cells, bits), a as u32));
+        }
+        keys.sort_unstable();
+        let perm = &mut self.perm.0;
+        perm.clear();
+        perm.extend(keys.iter().map(|&(_, a)| a));
+        let tmp = &mut self.permute_tmp.0;
+        for arr in state.arrays_mut() {
+            permute_with(perm, arr, tmp);
+        }
+        permute_with(perm, &mut self.nu, tmp);
+        permute_with(perm, &mut self.derived.h, tmp);
+        permute_with(perm, &mut self.derived.p_guess, tmp);
+        self.points = pts;
+        self.points.clear();
+        self.cache.invalidate();
+        &self.perm.0
     }
 
     /// The time step allowed by `control` after a right-hand-side evaluation that produced
@@ -514,13 +714,14 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// components).
     pub fn timestep(&self, rates: &State, control: &grsph_integrate::TimestepControl) -> f64 {
         let d = &self.derived;
-        let acc: Vec<f64> = (0..self.len())
-            .map(|a| {
-                let s2: f64 = (0..3).map(|k| rates.s_dn[k][a] * rates.s_dn[k][a]).sum();
-                s2.sqrt() / (d.enthalpy[a] * d.theta[a])
-            })
-            .collect();
-        control.dt(&d.h, &d.v_char, &acc)
+        control.dt_by(self.len(), |a| {
+            let s2: f64 = (0..3).map(|k| rates.s_dn[k][a] * rates.s_dn[k][a]).sum();
+            (
+                d.h[a],
+                d.v_char[a],
+                s2.sqrt() / (d.enthalpy[a] * d.theta[a]),
+            )
+        })
     }
 
     /// The pair interaction of a with neighbour b: eqs. (30), (39) and (19), plus the
@@ -531,15 +732,17 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let sep = self.domain.separation(&self.points[a], &self.points[b]);
         let mut r_vec = [0.0; 3];
         r_vec[..D].copy_from_slice(&sep);
-        let r = (r_vec[0] * r_vec[0] + r_vec[1] * r_vec[1] + r_vec[2] * r_vec[2]).sqrt();
-        if r == 0.0 {
+        let r2 = r_vec[0] * r_vec[0] + r_vec[1] * r_vec[1] + r_vec[2] * r_vec[2];
+        // Candidates beyond both supports (the lists' skin) interact with exactly zero terms.
+        let reach = K::SUPPORT * d.h[a].max(d.h[b]);
+        if r2 == 0.0 || r2 >= reach * reach {
             return PairTerms::default();
         }
+        let r = r2.sqrt();
         let e_ab = [r_vec[0] / r, r_vec[1] / r, r_vec[2] / r];
-        let fa = self.kernel.eval::<D>(r, d.h[a]).dw_dr;
-        let fb = self.kernel.eval::<D>(r, d.h[b]).dw_dr;
-        let pa = d.p[a] * d.sqrt_g[a] / (d.omega[a] * d.n_comp[a] * d.n_comp[a]);
-        let pb = d.p[b] * d.sqrt_g[b] / (d.omega[b] * d.n_comp[b] * d.n_comp[b]);
+        let fa = self.kernel.dw_dr_inv::<D>(r, d.inv_h[a]);
+        let fb = self.kernel.dw_dr_inv::<D>(r, d.inv_h[b]);
+        let (pa, pb) = (d.p_tilde[a], d.p_tilde[b]);
         let va_e = d.v_up[0][a] * e_ab[0] + d.v_up[1][a] * e_ab[1] + d.v_up[2][a] * e_ab[2];
         let vb_e = d.v_up[0][b] * e_ab[0] + d.v_up[1][b] * e_ab[1] + d.v_up[2][b] * e_ab[2];
         // eq. (30): dS_a = -sum nu_b (Pa~ dW(h_a) + Pb~ dW(h_b)) e_ab;
@@ -605,30 +808,39 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     pub fn pair_forces(&mut self, state: &State, out: &mut State) {
         count_pair_loop::<Dm>();
         let n = self.len();
-        let sums: Vec<([f64; 3], f64, f64)> = (0..n)
+        out.resize(n);
+        let mut dn_dt = std::mem::take(&mut self.derived.dn_dt);
+        dn_dt.resize(n, 0.0);
+        let this = &*self;
+        let [s0, s1, s2] = &mut out.s_dn;
+        (
+            s0.par_iter_mut(),
+            s1.par_iter_mut(),
+            s2.par_iter_mut(),
+            out.e.par_iter_mut(),
+            dn_dt.par_iter_mut(),
+        )
             .into_par_iter()
-            .map(|a| {
+            .enumerate()
+            .for_each(|(a, (s0, s1, s2, e, dn_a))| {
                 let (mut ds, mut de, mut dn) = ([0.0; 3], 0.0, 0.0);
-                for &b in self.neighbors.neighbors(a) {
+                for &b in this.neighbors.neighbors(a) {
                     let b = b as usize;
-                    let t = self.pair(state, a, b);
-                    let nu_b = self.nu[b];
+                    let t = this.pair(state, a, b);
+                    let nu_b = this.nu[b];
                     for k in 0..3 {
                         ds[k] += nu_b * t.x * t.e_ab[k];
                     }
                     de += nu_b * t.y;
                     dn += nu_b * t.dn_a;
                 }
-                (ds, de, dn)
-            })
-            .collect();
-        for (a, (ds, de, dn)) in sums.into_iter().enumerate() {
-            for k in 0..3 {
-                out.s_dn[k][a] += ds[k];
-            }
-            out.e[a] += de;
-            self.derived.dn_dt[a] = dn;
-        }
+                *s0 += ds[0];
+                *s1 += ds[1];
+                *s2 += ds[2];
+                *e += de;
+                *dn_a = dn;
+            });
+        self.derived.dn_dt = dn_dt;
     }
 
     /// The same sums as [`Sph::pair_forces`] in symmetric form: each unordered pair is computed
@@ -717,24 +929,134 @@ fn count_pair_loop<Dm: DissipationModel>() {
     });
 }
 
-/// One particle's converged h-N iteration.
+/// Interleaves the low `bits` bits of each cell coordinate: bit j of axis k goes to bit
+/// j D + k of the code.
+fn morton_code<const D: usize>(cells: &[u64; D], bits: u32) -> u64 {
+    let mut code = 0u64;
+    for j in 0..bits {
+        for (k, &c) in cells.iter().enumerate() {
+            code |= ((c >> j) & 1) << (j as usize * D + k);
+        }
+    }
+    code
+}
+
+/// Reorders `v` so that `v_new[i] = v_old[perm[i]]`, using `tmp` as scratch.
+fn permute_with<T: Copy>(perm: &[u32], v: &mut Vec<T>, tmp: &mut Vec<T>) {
+    tmp.clear();
+    tmp.extend(perm.iter().map(|&p| v[p as usize]));
+    std::mem::swap(v, tmp);
+}
+
+/// Applies a permutation returned by [`Sph::reorder_morton`] to other per-particle data:
+/// afterwards `v[i]` is the old `v[perm[i]]`.
+pub fn permute<T: Copy>(perm: &[u32], v: &mut Vec<T>) {
+    let mut tmp = Vec::with_capacity(v.len());
+    permute_with(perm, v, &mut tmp);
+}
+
+/// A reused work buffer: kept between evaluations so that the passes do not allocate; a clone
+/// starts empty (its contents are scratch).
+#[derive(Debug)]
+struct Work<T>(Vec<T>);
+
+impl<T> Default for Work<T> {
+    fn default() -> Self {
+        Self(Vec::new())
+    }
+}
+
+impl<T> Clone for Work<T> {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+/// One particle's h-N iteration.
+#[derive(Clone, Copy, Debug, Default)]
 struct HSolution {
     h: f64,
     n_comp: f64,
     omega: f64,
-    /// Sorted b != a with |r_ab| < R h.
-    gather: Vec<u32>,
+    status: HStatus,
 }
 
-/// Why one particle's h-N iteration stopped.
-enum DensityFail {
-    /// The search radius must grow beyond the tree's.
-    NeedRadius,
+impl HSolution {
+    fn need_reach(h: f64) -> Self {
+        Self {
+            h,
+            status: HStatus::NeedReach,
+            ..Self::default()
+        }
+    }
+}
+
+/// How one particle's h-N iteration ended.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum HStatus {
+    #[default]
+    Converged,
+    /// h left the reach of the candidate lists: rebuild them (with this h).
+    NeedReach,
     /// No root was bracketed.
-    NoRoot { h: f64 },
+    NoRoot,
+}
+
+/// Per-thread scratch of the h-N iteration: distances and baryon numbers of the candidates.
+#[derive(Default)]
+struct HScratch {
+    /// All candidates within the valid reach.
+    r: Vec<f64>,
+    nu: Vec<f64>,
+    /// Those inside the current iterate's support.
+    rs: Vec<f64>,
+    nus: Vec<f64>,
+}
+
+thread_local! {
+    // Rayon's worker threads live as long as the pool, so after the first evaluation these
+    // buffers have their final capacity and the density pass allocates nothing.
+    static SCRATCH: std::cell::RefCell<HScratch> = std::cell::RefCell::new(HScratch::default());
+}
+
+/// The candidate lists' bookkeeping: the positions and reaches at the last rebuild.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct CandidateCache<const D: usize> {
+    /// Wrapped positions at the rebuild.
+    origin: Vec<[f64; D]>,
+    /// Reach C_a of each particle's list.
+    reach: Vec<f64>,
+    /// Some reach was capped below half a periodic box.
+    capped: bool,
+    /// Number of rebuilds so far.
+    rebuilds: u64,
+}
+
+impl<const D: usize> CandidateCache<D> {
+    fn valid_for(&self, n: usize) -> bool {
+        self.origin.len() == n && self.reach.len() == n && n > 0
+    }
+
+    fn invalidate(&mut self) {
+        self.origin.clear();
+    }
+
+    /// The largest (minimum-image) displacement since the rebuild.
+    fn max_displacement(&self, points: &[[f64; D]], domain: &BoxDomain<D>) -> f64 {
+        points
+            .par_iter()
+            .zip(self.origin.par_iter())
+            .map(|(x, x0)| {
+                let d = domain.separation(x, x0);
+                d.iter().map(|c| c * c).sum::<f64>()
+            })
+            .reduce(|| 0.0, f64::max)
+            .sqrt()
+    }
 }
 
 /// Per-particle output of the con2prim pass.
+#[derive(Clone, Copy, Debug)]
 struct PrimOut {
     prim: crate::con2prim::Primitive,
     sqrt_g: f64,
