@@ -83,6 +83,13 @@ pub fn resolve_passes(scene: &Scene) -> ActivePasses {
 
 /// Runs a validated scene.
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    // The time loop runs on a worker of rayon's pool (the current one, or the global one):
+    // parallel passes then start from a worker's own deque instead of the pool's injector
+    // queue, which allocates, so that steps allocate nothing between neighbour-list rebuilds.
+    rayon::scope(|_| run_on_worker(scene, opts))
+}
+
+fn run_on_worker(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     match scene.spacetime {
         SpacetimeSpec::Minkowski => by_dim_flat::<_, AllKernels>(Minkowski, scene, opts),
         SpacetimeSpec::Flrw { t0, exponent } => {

@@ -69,9 +69,12 @@ fn passes_that_are_off_never_run() {
         "[effects]\nviscosity = false\nconductivity = false",
     );
     let scene = Scene::from_toml(&text, "tube").unwrap();
-    let before = counts();
-    let s = run(&scene, &opts(&tmp("minimal"), &text, Some(5))).unwrap();
-    let c = counts();
+    // The runner counts on the rayon worker it runs on: read the counters there.
+    let (before, s, c) = rayon::scope(|_| {
+        let before = counts();
+        let s = run(&scene, &opts(&tmp("minimal"), &text, Some(5))).unwrap();
+        (before, s, counts())
+    });
     assert!(
         c.density > before.density && c.pair_loop > before.pair_loop,
         "hydro ran"
@@ -94,9 +97,12 @@ fn passes_that_are_off_never_run() {
     // FLRW with dissipation: every pass runs.
     let text = tube("[spacetime]\nkind = \"flrw\"\nt0 = 1.0\nexponent = 0.5", "");
     let scene = Scene::from_toml(&text, "tube").unwrap();
-    let before = counts();
-    run(&scene, &opts(&tmp("full"), &text, Some(3))).unwrap();
-    let c = counts();
+    // The runner counts on the rayon worker it runs on: read the counters there.
+    let (before, c) = rayon::scope(|_| {
+        let before = counts();
+        run(&scene, &opts(&tmp("full"), &text, Some(3))).unwrap();
+        (before, counts())
+    });
     assert!(
         c.gravity > before.gravity
             && c.dtg > before.dtg
@@ -107,9 +113,12 @@ fn passes_that_are_off_never_run() {
     // Dust: no neighbour search and no pair loop at all.
     let text = grsph::scenes::builtin("circular_orbit_kerr").unwrap();
     let scene = Scene::from_toml(text, "kerr").unwrap();
-    let before = counts();
-    let s = run(&scene, &opts(&tmp("dust"), text, Some(20))).unwrap();
-    let c = counts();
+    // The runner counts on the rayon worker it runs on: read the counters there.
+    let (before, s, c) = rayon::scope(|_| {
+        let before = counts();
+        let s = run(&scene, &opts(&tmp("dust"), text, Some(20))).unwrap();
+        (before, s, counts())
+    });
     assert!(c.geodesic > before.geodesic && c.gravity > before.gravity);
     assert_eq!(
         (c.density, c.pair_loop),

@@ -1,7 +1,8 @@
 //! Which passes ran: per-thread counters incremented once per call of each pass (not per
 //! particle), so that tests can prove that a pass a scene did not ask for never runs. The
 //! counters are thread-local: a pass is counted on the thread that called it (the rayon
-//! workers it fans out to are not counted separately).
+//! workers it fans out to are not counted separately). `grsph::run::run` runs its time loop on
+//! a rayon worker: read the counters around a run inside `rayon::scope` to see its passes.
 
 use std::cell::Cell;
 

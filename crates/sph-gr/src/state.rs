@@ -4,7 +4,7 @@
 /// The evolved variables of all particles (struct of arrays). Positions always have three
 /// components; in D < 3 only the first D enter the kernel sums (planar or cylindrical symmetry),
 /// the others are still advected so that transverse velocities are kept.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Debug, Default, PartialEq)]
 pub struct State {
     /// Coordinate positions x^i.
     pub x: [Vec<f64>; 3],
@@ -14,6 +14,25 @@ pub struct State {
     pub e: Vec<f64>,
     /// Artificial-viscosity parameter alpha of each particle (evolved by the shock switch).
     pub alpha_av: Vec<f64>,
+}
+
+impl Clone for State {
+    fn clone(&self) -> Self {
+        Self {
+            x: self.x.clone(),
+            s_dn: self.s_dn.clone(),
+            e: self.e.clone(),
+            alpha_av: self.alpha_av.clone(),
+        }
+    }
+
+    /// Copies into the existing arrays (no allocation when the sizes match): the integrators'
+    /// stages use this every step.
+    fn clone_from(&mut self, source: &Self) {
+        for (dst, src) in self.arrays_mut().into_iter().zip(source.arrays()) {
+            dst.clone_from(src);
+        }
+    }
 }
 
 impl State {

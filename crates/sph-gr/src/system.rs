@@ -188,10 +188,14 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     fn density_into(&mut self, work: &mut [HSolution]) -> Result<(), SphError> {
         let n = self.len();
         let support = K::SUPPORT;
+        let mut rebuilt = 0;
         for attempt in 0..16 {
             let mut fresh = false;
             if !self.cache.valid_for(n) {
-                self.rebuild_candidates()?;
+                // Each further rebuild within one call widens the reach by 1.25: a root far
+                // above the previous h (start-up guesses, skin 0) is then reached in a few.
+                self.rebuild_candidates(1.25f64.powi(rebuilt))?;
+                rebuilt += 1;
                 fresh = true;
             }
             let d_max = self.cache.max_displacement(&self.points, &self.domain);
@@ -253,12 +257,19 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         })
     }
 
-    /// Rebuilds the candidate lists with reach C_a = (1 + skin) R h_a (capped below half a
-    /// periodic box), from a k-d tree over the current positions.
-    fn rebuild_candidates(&mut self) -> Result<(), SphError> {
+    /// Forgets the candidate neighbour lists: the next evaluation rebuilds them from a k-d
+    /// tree. Never needed for correctness (the lists check their own validity); for tests and
+    /// for measuring the cost of a rebuild.
+    pub fn invalidate_neighbour_lists(&mut self) {
+        self.cache.invalidate();
+    }
+
+    /// Rebuilds the candidate lists with reach C_a = (1 + skin) R h_a times `widen` (capped
+    /// below half a periodic box), from a k-d tree over the current positions.
+    fn rebuild_candidates(&mut self, widen: f64) -> Result<(), SphError> {
         let support = K::SUPPORT;
         let cap = self.cap_radius(f64::INFINITY);
-        let grow = 1.0 + self.params.skin;
+        let grow = (1.0 + self.params.skin) * widen;
         let mut capped = false;
         self.cache.reach.clear();
         for &h in &self.derived.h {
@@ -275,6 +286,14 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             1.0,
             self.domain,
         )?;
+        // Size every worker's scratch for the longest list now, so that evaluations between
+        // rebuilds allocate nothing (whichever worker a particle lands on).
+        let longest = (0..self.len())
+            .map(|a| self.neighbors.neighbors(a).len())
+            .max()
+            .unwrap_or(0)
+            + 1;
+        rayon::broadcast(|_| SCRATCH.with_borrow_mut(|sc| sc.reserve(longest)));
         self.cache.origin.clear();
         self.cache.origin.extend_from_slice(&self.points);
         self.cache.capped = capped;
@@ -1011,6 +1030,14 @@ struct HScratch {
     /// Those inside the current iterate's support.
     rs: Vec<f64>,
     nus: Vec<f64>,
+}
+
+impl HScratch {
+    fn reserve(&mut self, len: usize) {
+        for v in [&mut self.r, &mut self.nu, &mut self.rs, &mut self.nus] {
+            v.reserve(len.saturating_sub(v.len()));
+        }
+    }
 }
 
 thread_local! {

@@ -1,0 +1,205 @@
+//! Issue 6, the fast hot loop: what the speed work must not change.
+//! - Reused candidate lists, with any skin, give rates bitwise equal to freshly built lists:
+//!   the listed candidates beyond the support add exact zeros and the summed sets are sorted.
+//! - Runs through the runner (with its Morton reordering every 32 steps) are bitwise
+//!   identical on 1 and 2 threads.
+//! - After the first steps, an SSP-RK3 step that does not rebuild the lists allocates nothing.
+
+mod common;
+
+use common::{build, random_cloud};
+use grsph::integrate::{TimestepControl, Workspace, ssp_rk3_from};
+use grsph::kernel::QuinticSpline;
+use grsph::metric::KerrSchild;
+use grsph::sph::{FullDissipation, IdealGas, SphParams, State};
+use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
+use std::alloc::System;
+
+#[global_allocator]
+static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
+
+type System3 = grsph::sph::Sph<KerrSchild, QuinticSpline, IdealGas, FullDissipation, 3>;
+
+fn cloud(skin: f64) -> (System3, State) {
+    let (pos, nu, prim) = random_cloud::<3>(5, 1500, [8.0, 0.0, 0.0], 2.0, 3.0);
+    build(
+        KerrSchild::new(1.0, 0.9).unwrap(),
+        QuinticSpline,
+        IdealGas { gamma: 5.0 / 3.0 },
+        SphParams {
+            eta: 1.0,
+            skin,
+            ..SphParams::default()
+        },
+        &pos,
+        nu,
+        &prim,
+        0.3,
+    )
+}
+
+fn bits(s: &State) -> Vec<u64> {
+    s.arrays()
+        .iter()
+        .flat_map(|v| v.iter().map(|x| x.to_bits()))
+        .collect()
+}
+
+#[test]
+fn reused_lists_and_any_skin_give_bitwise_the_rates_of_fresh_lists() {
+    let control = TimestepControl::Adaptive {
+        courant: 0.3,
+        accel: 0.0,
+        max: 1.0,
+    };
+    // Three steps with the lists reused where valid; the same steps with the lists rebuilt
+    // before every evaluation; and with skins of 0 (rebuilt almost always) and 0.6.
+    let run = |skin: f64, fresh: bool| {
+        let (mut sys, mut st) = cloud(skin);
+        let mut out = State::zeros(st.len());
+        let mut ws = Workspace::new(&st);
+        let mut t = 0.0;
+        let mut rates = Vec::new();
+        for _ in 0..3 {
+            if fresh {
+                sys.invalidate_neighbour_lists();
+            }
+            sys.rhs(t, &st, &mut out).unwrap();
+            rates.push(bits(&out));
+            let dt = sys.timestep(&out, &control);
+            ssp_rk3_from(&mut sys, t, dt, &mut st, &mut ws, Some(&out)).unwrap();
+            t += dt;
+        }
+        (rates, bits(&st), sys.derived.h.clone())
+    };
+    let reference = run(0.15, true);
+    for (skin, fresh) in [(0.15, false), (0.0, false), (0.6, false)] {
+        let r = run(skin, fresh);
+        assert!(
+            r.0 == reference.0 && r.1 == reference.1 && r.2 == reference.2,
+            "skin {skin}, reused lists: results differ from freshly built lists"
+        );
+    }
+}
+
+/// A 3D shock tube through the runner, long enough for two Morton reorderings.
+const SCENE: &str = r#"
+name = "threads"
+dimension = 3
+end_time = 1.0
+
+[spacetime]
+kind = "minkowski"
+
+[domain]
+lo = [-0.5, 0.0, 0.0]
+hi = [0.5, 0.25, 0.25]
+periodic = [false, true, true]
+
+[eos]
+kind = "ideal_gas"
+gamma = 1.6666666666666667
+
+[particles]
+kind = "riemann"
+interface = 0.0
+count_left = 24
+left = { n = 4.0, p = 4.0, v = [0.0, 0.0, 0.0] }
+right = { n = 1.0, p = 0.1, v = [0.0, 0.0, 0.0] }
+
+[output]
+every = 1.0
+"#;
+
+#[test]
+fn runs_with_reordering_are_bitwise_identical_on_one_and_two_threads() {
+    let scene = grsph::io::Scene::from_toml(SCENE, "threads.toml").unwrap();
+    let run = |threads: usize| {
+        let dir = std::env::temp_dir().join(format!("grsph_issue6_threads_{threads}"));
+        let opts = grsph::run::RunOptions {
+            out_dir: dir.clone(),
+            scene_text: SCENE.to_owned(),
+            progress: false,
+            overwrite: true,
+            max_steps: Some(70),
+            ..grsph::run::RunOptions::default()
+        };
+        let summary = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| grsph::run::run(&scene, &opts))
+            .unwrap();
+        assert_eq!(
+            summary.steps, 70,
+            "the run must pass two reorderings (every 32 steps)"
+        );
+        let snap = grsph::io::Snapshot::read(&summary.checkpoint).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        snap
+    };
+    let (a, b) = (run(1), run(2));
+    assert_eq!(a.id, b.id, "particle order differs");
+    let flat = |s: &grsph::io::Snapshot| -> Vec<u64> {
+        (s.x.iter().flatten())
+            .chain(s.n.iter())
+            .chain(s.p.iter())
+            .chain(s.h.iter())
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert!(
+        flat(&a) == flat(&b),
+        "results differ between 1 and 2 threads"
+    );
+    // The reordering did happen: the particles are no longer in generator (id) order.
+    assert!(
+        a.id.windows(2).any(|w| w[0] > w[1]),
+        "no reordering took place"
+    );
+}
+
+#[test]
+fn a_step_without_a_list_rebuild_allocates_nothing() {
+    // Skin 0.5 and short steps: the cloud (W up to 3) moves too little to use up the skin,
+    // so the measured steps run on reused lists.
+    let (mut sys, mut st) = cloud(0.5);
+    let control = TimestepControl::Fixed(1e-3);
+    let mut out = State::zeros(st.len());
+    let mut ws = Workspace::new(&st);
+    let mut t = 0.0;
+    let mut step = |sys: &mut System3, st: &mut State, t: &mut f64| {
+        sys.rhs(*t, st, &mut out).unwrap();
+        let dt = sys.timestep(&out, &control);
+        ssp_rk3_from(sys, *t, dt, st, &mut ws, Some(&out)).unwrap();
+        *t += dt;
+    };
+    // The steps run on a worker of rayon's pool, as the runner's time loop does: parallel
+    // calls from outside the pool go through its injector queue, which allocates a block
+    // every few dozen calls.
+    let (change, rebuilt) = rayon::scope(|_| {
+        // Warm-up: buffers reach their sizes, the workers' deques and scratch theirs.
+        for _ in 0..3 {
+            step(&mut sys, &mut st, &mut t);
+        }
+        let rebuilds = grsph::sph::passes::counts().neighbour_rebuilds;
+        let region = Region::new(GLOBAL);
+        for _ in 0..3 {
+            step(&mut sys, &mut st, &mut t);
+        }
+        let change = region.change();
+        (
+            change,
+            grsph::sph::passes::counts().neighbour_rebuilds - rebuilds,
+        )
+    });
+    assert_eq!(
+        rebuilt, 0,
+        "precondition: the measured steps must not rebuild the lists"
+    );
+    assert_eq!(
+        (change.allocations, change.reallocations),
+        (0, 0),
+        "allocations in three steps"
+    );
+}
