@@ -7,9 +7,14 @@
 //!   if it is missing (the snapshot test opens a snapshot with it).
 //! - `deny`: `cargo deny check bans licenses sources` (the checks that work offline), installing
 //!   cargo-deny first if it is missing.
-//! - `bench [--summary]`: every criterion benchmark of the workspace (`cargo bench
-//!   --workspace`), then `docs/benchmarks.md`, a table of the mean times criterion recorded in
-//!   `target/criterion` (`--summary` writes the table from the recorded results only).
+//! - `bench [--summary]`: every criterion benchmark of the workspace on one thread
+//!   (`RAYON_NUM_THREADS=1 cargo bench --workspace`), the SPH passes again on two threads, then
+//!   `docs/benchmarks.md`: the mean times criterion recorded in `target/criterion`, per
+//!   particle for the SPH passes, with the two-thread speedup (`--summary` writes the table
+//!   from the recorded results only).
+//! - `accuracy [--quick]`: the accuracy-against-cost sweep (`grsph-validate accuracy`,
+//!   release build): `docs/accuracy.md` and `docs/accuracy/*.png`, or
+//!   `target/accuracy/quick/` (`--quick`, a subset of about a minute that CI runs).
 //! - `validate [--quick]`: the validation suite (`crates/validate`, release build): scenes
 //!   against exact solutions, a table on stdout, `docs/validation.md` and plots (the full suite)
 //!   or `target/validate/quick/` (`--quick`, the subset CI runs). Fails when a threshold fails.
@@ -19,8 +24,7 @@
 use std::process::{Command, ExitCode};
 use std::time::Instant;
 
-const USAGE: &str =
-    "usage: cargo xtask <ci | test | deny | bench [--summary] | validate [--quick]>";
+const USAGE: &str = "usage: cargo xtask <ci | test | deny | bench [--summary] | validate [--quick] | accuracy [--quick]>";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -29,7 +33,7 @@ fn main() -> ExitCode {
             .into_iter()
             .chain(deny())
             .chain(tests())
-            .chain([validate(true)])
+            .chain([validate(true), accuracy(true)])
             .collect(),
         Some("test") => tests(),
         Some("deny") => deny(),
@@ -43,27 +47,45 @@ fn main() -> ExitCode {
                 }
             };
             if !summary_only {
-                let code = run_all(&[cargo(&["bench", "--workspace", "--locked"])]);
+                let mut one = cargo(&["bench", "--workspace", "--locked"]);
+                one.env = Some(("RAYON_NUM_THREADS", "1"));
+                let mut two = cargo(&[
+                    "bench",
+                    "-p",
+                    "grsph-sph-gr",
+                    "--bench",
+                    "passes",
+                    "--locked",
+                ]);
+                two.env = Some(("RAYON_NUM_THREADS", "2"));
+                let code = run_all(&[one, two]);
                 if code != ExitCode::SUCCESS {
                     return code;
                 }
             }
             return bench_summary();
         }
-        Some("validate") => match args.get(1).map(String::as_str) {
-            None => vec![validate(false)],
-            Some("--quick") if args.len() == 2 => vec![validate(true)],
-            _ => {
-                eprintln!("{USAGE}");
-                return ExitCode::from(2);
-            }
-        },
+        Some(task @ ("validate" | "accuracy")) => {
+            let quick = match args.get(1).map(String::as_str) {
+                None => false,
+                Some("--quick") if args.len() == 2 => true,
+                _ => {
+                    eprintln!("{USAGE}");
+                    return ExitCode::from(2);
+                }
+            };
+            vec![if task == "validate" {
+                validate(quick)
+            } else {
+                accuracy(quick)
+            }]
+        }
         _ => {
             eprintln!("{USAGE}");
             return ExitCode::from(2);
         }
     };
-    if args.len() > 1 && args[0] != "validate" && args[0] != "bench" {
+    if args.len() > 1 && !matches!(args[0].as_str(), "validate" | "accuracy" | "bench") {
         eprintln!("unexpected arguments {:?}\n{USAGE}", &args[1..]);
         return ExitCode::from(2);
     }
@@ -74,12 +96,15 @@ fn main() -> ExitCode {
 struct Step {
     program: String,
     args: Vec<&'static str>,
+    /// One environment variable to set for the command.
+    env: Option<(&'static str, &'static str)>,
 }
 
 fn cargo(args: &[&'static str]) -> Step {
     Step {
         program: std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned()),
         args: args.to_vec(),
+        env: None,
     }
 }
 
@@ -109,6 +134,7 @@ fn tests() -> Vec<Step> {
         steps.push(Step {
             program: "python3".to_owned(),
             args: vec!["-m", "pip", "install", "--quiet", "h5py"],
+            env: None,
         });
     }
     steps.extend([
@@ -120,6 +146,22 @@ fn tests() -> Vec<Step> {
 
 fn validate(quick: bool) -> Step {
     let mut args = vec!["run", "--release", "--locked", "-p", "grsph-validate", "--"];
+    if quick {
+        args.push("--quick");
+    }
+    cargo(&args)
+}
+
+fn accuracy(quick: bool) -> Step {
+    let mut args = vec![
+        "run",
+        "--release",
+        "--locked",
+        "-p",
+        "grsph-validate",
+        "--",
+        "accuracy",
+    ];
     if quick {
         args.push("--quick");
     }
@@ -141,10 +183,18 @@ fn deny() -> Vec<Step> {
 
 fn run_all(steps: &[Step]) -> ExitCode {
     for step in steps {
-        let shown = format!("{} {}", step.program, step.args.join(" "));
+        let shown = match step.env {
+            Some((k, v)) => format!("{k}={v} {} {}", step.program, step.args.join(" ")),
+            None => format!("{} {}", step.program, step.args.join(" ")),
+        };
         eprintln!("xtask: running `{shown}`");
         let start = Instant::now();
-        let status = Command::new(&step.program).args(&step.args).status();
+        let mut cmd = Command::new(&step.program);
+        cmd.args(&step.args);
+        if let Some((k, v)) = step.env {
+            cmd.env(k, v);
+        }
+        let status = cmd.status();
         match status {
             Ok(s) if s.success() => {
                 eprintln!(
@@ -210,12 +260,35 @@ fn bench_summary() -> ExitCode {
     let mut md = String::from(
         "<!-- Generated by `cargo xtask bench`; do not edit by hand. -->\n\n# Benchmarks\n\n\
          Mean time per iteration as criterion recorded it in `target/criterion` on the machine \
-         that ran `cargo xtask bench` (what each bench measures: `benches/README.md`; the SPH \
-         passes are for 1e5 particles, divide for per-particle figures).\n\n\
-         | benchmark | mean | standard error |\n|---|---|---|\n",
+         that ran `cargo xtask bench` (what each bench measures: `benches/README.md`). Every \
+         bench runs on one thread (`RAYON_NUM_THREADS=1`); the SPH passes \
+         (`sph_passes_3d_1e5_<threads>t`, 97,336 particles) run on one and on two threads, \
+         with the time per particle (per particle-step for `rk3_step`) and the two-thread \
+         speedup.\n\n\
+         | benchmark | mean | standard error | per particle | speedup on 2 threads |\n\
+         |---|---|---|---|---|\n",
     );
+    const PASS_PARTICLES: f64 = 97_336.0;
     for (id, mean, se) in &rows {
-        md.push_str(&format!("| {id} | {} | {} |\n", human(*mean), human(*se)));
+        let per = if id.starts_with("sph_passes_3d_1e5") {
+            human(mean / PASS_PARTICLES)
+        } else {
+            String::new()
+        };
+        let speedup = id
+            .strip_prefix("sph_passes_3d_1e5_1t")
+            .and_then(|rest| {
+                let two = format!("sph_passes_3d_1e5_2t{rest}");
+                rows.iter()
+                    .find(|r| r.0 == two)
+                    .map(|r| format!("{:.2}", mean / r.1))
+            })
+            .unwrap_or_default();
+        md.push_str(&format!(
+            "| {id} | {} | {} | {per} | {speedup} |\n",
+            human(*mean),
+            human(*se)
+        ));
     }
     let out = root.join("docs/benchmarks.md");
     if let Err(e) = std::fs::write(&out, md) {

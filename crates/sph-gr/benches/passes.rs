@@ -6,7 +6,8 @@
 //! divide by the particle count for the per-particle cost. `rk3_step` is one whole SSP-RK3 step
 //! (three right-hand sides, the Courant step, particles moving, candidate lists rebuilt when
 //! their skin is used up), the figure the per-particle-step targets refer to. Run
-//! single-threaded for per-particle figures: `RAYON_NUM_THREADS=1 cargo bench -p grsph-sph-gr`.
+//! single-threaded for per-particle figures: `RAYON_NUM_THREADS=1 cargo bench -p grsph-sph-gr`;
+//! the group name carries the thread count.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use grsph_integrate::{TimestepControl, Workspace, ssp_rk3_from};
@@ -85,7 +86,12 @@ fn bench_config<M: Metric, K: Kernel>(
     eta: f64,
     origin: f64,
 ) {
-    let mut group = c.benchmark_group("sph_passes_3d_1e5");
+    // The thread count is part of the group name: `cargo xtask bench` runs these on one and on
+    // two threads and reports the speedup.
+    let mut group = c.benchmark_group(format!(
+        "sph_passes_3d_1e5_{}t",
+        rayon::current_num_threads()
+    ));
     group.sample_size(10);
     let (mut sys, mut st) = setup(metric, kernel, 46, eta, origin);
     let n = sys.len();

@@ -7,6 +7,7 @@
 //! runs whose folder already holds a complete run of the same scene text (to regenerate the
 //! report after changing the analysis); `--only NAME` runs one problem into the quick folder.
 
+mod accuracy;
 mod plot;
 mod problems;
 mod scene;
@@ -87,6 +88,30 @@ fn fmt_value(v: f64) -> String {
 #[allow(clippy::print_stdout)]
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    // `accuracy [--quick]`: the accuracy-against-cost sweep; `--run-one DIR [MAX_STEPS]`: one
+    // of its runs, in a child process.
+    match args.first().map(String::as_str) {
+        Some("accuracy") => {
+            let quick = match args.get(1).map(String::as_str) {
+                None => false,
+                Some("--quick") => true,
+                Some(_) => {
+                    eprintln!("usage: grsph-validate accuracy [--quick]");
+                    return ExitCode::from(2);
+                }
+            };
+            return accuracy::main(quick);
+        }
+        Some("--run-one") => {
+            let Some(dir) = args.get(1) else {
+                eprintln!("usage: grsph-validate --run-one DIR [MAX_STEPS]");
+                return ExitCode::from(2);
+            };
+            let max = args.get(2).and_then(|m| m.parse().ok());
+            return accuracy::run_one(std::path::Path::new(dir), max);
+        }
+        _ => {}
+    }
     // `--only NAME` runs one problem (for development; the report then holds only it).
     let (mut quick, mut only) = (false, None);
     let mut it = args.iter();

@@ -10,6 +10,10 @@ pub(crate) enum Style {
     Line,
     /// Small filled circles.
     Dots,
+    /// A solid line with a marker at every point.
+    LineDots,
+    /// A thick black dashed line (e.g. a Pareto front), not taking a colour.
+    Front,
 }
 
 /// One series of a panel.
@@ -25,11 +29,17 @@ pub(crate) struct Panel {
     pub(crate) x_label: String,
     pub(crate) y_label: String,
     pub(crate) log_y: bool,
+    /// Logarithmic x axis (default false).
+    pub(crate) log_x: bool,
     pub(crate) series: Vec<Series>,
 }
 
-const COLOURS: [RGBColor; 8] = [
+const COLOURS: [RGBColor; 12] = [
     RGBColor(0, 0, 0),
+    RGBColor(188, 189, 34),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(0, 90, 50),
     RGBColor(214, 39, 40),
     RGBColor(31, 119, 180),
     RGBColor(44, 160, 44),
@@ -38,6 +48,27 @@ const COLOURS: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(23, 190, 207),
 ];
+
+/// A short axis label: no trailing zeros, exponent form outside [1e-3, 1e5).
+fn short(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.abs() >= 1e-3 && v.abs() < 1e5 {
+        let s = format!("{:.4}", v);
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        // Keep three significant digits for values below 1.
+        if v.abs() < 1.0 {
+            format!("{:.3}", v)
+                .trim_end_matches('0')
+                .trim_end_matches('.')
+                .to_owned()
+        } else {
+            s.to_owned()
+        }
+    } else {
+        format!("{v:.0e}")
+    }
+}
 
 /// Registers the compiled-in font once.
 pub(crate) fn init_fonts() {
@@ -89,7 +120,7 @@ where
 {
     let (x0, x1) = range(
         p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)),
-        false,
+        p.log_x,
     );
     let (y0, y1) = range(
         p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1)),
@@ -105,18 +136,26 @@ where
         ($chart:ident) => {{
             $chart
                 .configure_mesh()
+                .x_labels(if p.log_x { 8 } else { 10 })
+                .x_label_formatter(&|v| short(*v))
+                .y_label_formatter(&|v| short(*v))
                 .x_desc(p.x_label.as_str())
                 .y_desc(p.y_label.as_str())
                 .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(|e| e.to_string())?;
             for (k, s) in p.series.iter().enumerate() {
-                let c = COLOURS[k % COLOURS.len()];
+                // Curves with markers skip black, which marks the front.
+                let c = match s.style {
+                    Style::LineDots => COLOURS[(k + 1) % COLOURS.len()],
+                    _ => COLOURS[k % COLOURS.len()],
+                };
                 let pts: Vec<(f64, f64)> = s
                     .points
                     .iter()
                     .copied()
                     .filter(|q| q.1.is_finite() && (!p.log_y || q.1 > 0.0))
+                    .filter(|q| q.0.is_finite() && (!p.log_x || q.0 > 0.0))
                     .collect();
                 match s.style {
                     Style::Line => $chart
@@ -131,6 +170,25 @@ where
                         .map_err(|e| e.to_string())?
                         .label(s.label.as_str())
                         .legend(move |(x, y)| Circle::new((x + 9, y), 3, c.filled())),
+                    Style::LineDots => {
+                        $chart
+                            .draw_series(pts.iter().map(|&q| Circle::new(q, 3, c.filled())))
+                            .map_err(|e| e.to_string())?;
+                        $chart
+                            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                            .map_err(|e| e.to_string())?
+                            .label(s.label.as_str())
+                            .legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                            })
+                    }
+                    Style::Front => $chart
+                        .draw_series(DashedLineSeries::new(pts, 8, 5, BLACK.stroke_width(3)))
+                        .map_err(|e| e.to_string())?
+                        .label(s.label.as_str())
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(3))
+                        }),
                 };
             }
             $chart
@@ -142,16 +200,31 @@ where
                 .map_err(|e| e.to_string())?;
         }};
     }
-    if p.log_y {
-        let mut chart = builder
-            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-            .map_err(|e| e.to_string())?;
-        body!(chart);
-    } else {
-        let mut chart = builder
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| e.to_string())?;
-        body!(chart);
+    match (p.log_x, p.log_y) {
+        (false, false) => {
+            let mut chart = builder
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(|e| e.to_string())?;
+            body!(chart);
+        }
+        (false, true) => {
+            let mut chart = builder
+                .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                .map_err(|e| e.to_string())?;
+            body!(chart);
+        }
+        (true, false) => {
+            let mut chart = builder
+                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .map_err(|e| e.to_string())?;
+            body!(chart);
+        }
+        (true, true) => {
+            let mut chart = builder
+                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .map_err(|e| e.to_string())?;
+            body!(chart);
+        }
     }
     Ok(())
 }

@@ -56,7 +56,7 @@ pub(crate) fn order(x: &[f64], err: &[f64]) -> f64 {
     -sxy / sxx
 }
 
-fn f(v: f64) -> String {
+pub(crate) fn f(v: f64) -> String {
     // TOML float literal.
     let s = format!("{v:?}");
     if s.contains('.') || s.contains('e') || s.contains("inf") {
@@ -72,7 +72,7 @@ fn volumes(s: &Snapshot) -> Vec<f64> {
 }
 
 /// Volume-weighted L1 of `q` against `exact` over particles selected by `keep`.
-fn l1(
+pub(crate) fn l1(
     s: &Snapshot,
     keep: &dyn Fn(usize) -> bool,
     q: &dyn Fn(usize) -> f64,
@@ -90,7 +90,7 @@ fn l1(
 }
 
 /// Checks that every particle's n, u, P are finite and P >= 0.
-fn physical(s: &Snapshot) -> f64 {
+pub(crate) fn physical(s: &Snapshot) -> f64 {
     let bad = (0..s.len())
         .filter(|&a| !(s.n[a].is_finite() && s.u[a].is_finite() && s.p[a] >= 0.0 && s.n[a] > 0.0))
         .count();
@@ -100,21 +100,22 @@ fn physical(s: &Snapshot) -> f64 {
 // ---------------------------------------------------------------------------------------------
 // Riemann problems
 
-struct RiemannCase {
-    key: &'static str,
-    dim: usize,
-    left: [f64; 4],
-    right: [f64; 4],
-    t_end: f64,
-    lo: f64,
-    hi: f64,
-    interface: f64,
-    window: (f64, f64),
-    kernel: &'static str,
+#[derive(Clone)]
+pub(crate) struct RiemannCase {
+    pub(crate) key: &'static str,
+    pub(crate) dim: usize,
+    pub(crate) left: [f64; 4],
+    pub(crate) right: [f64; 4],
+    pub(crate) t_end: f64,
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
+    pub(crate) interface: f64,
+    pub(crate) window: (f64, f64),
+    pub(crate) kernel: &'static str,
     /// Transverse box width in units of the right state's lattice spacing (3D only).
-    width_cells: f64,
+    pub(crate) width_cells: f64,
     /// Acceleration-criterion coefficient of the time step (0: Courant condition only).
-    accel: f64,
+    pub(crate) accel: f64,
 }
 
 struct RiemannRun {
@@ -125,7 +126,36 @@ struct RiemannRun {
     shell_peak: f64,
 }
 
+/// The numerical choices a scene makes, varied by the accuracy sweep (`cargo xtask accuracy`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Knobs {
+    /// Scene kernel name (`M4`, `M6`, `wendland_c2`, ...).
+    pub(crate) kernel: &'static str,
+    /// Scene integrator name (`ssp_rk3`, `ssp_rk2`, `leapfrog`).
+    pub(crate) integrator: &'static str,
+    pub(crate) courant: f64,
+    /// The Morris & Monaghan switch; false keeps alpha = alpha_max = 1.
+    pub(crate) switch: bool,
+}
+
+impl Knobs {
+    /// What the validation suite uses.
+    pub(crate) fn validation(kernel: &'static str) -> Self {
+        Self {
+            kernel,
+            integrator: "ssp_rk3",
+            courant: 0.3,
+            switch: true,
+        }
+    }
+}
+
 fn riemann_scene(c: &RiemannCase, count_left: usize) -> String {
+    riemann_scene_with(c, count_left, &Knobs::validation(c.kernel))
+}
+
+/// The scene of Riemann problem `c` with `count_left` particles along x on the left.
+pub(crate) fn riemann_scene_with(c: &RiemannCase, count_left: usize, k: &Knobs) -> String {
     let nu_spacing = (c.interface - c.lo) / count_left as f64;
     let (lo, hi, periodic) = if c.dim == 1 {
         (f(c.lo), f(c.hi), "false".to_owned())
@@ -175,9 +205,12 @@ count_left = {count_left}
 left = {l}
 right = {r}
 
+[effects]
+switch = {switch}
+
 [integrator]
-kind = "ssp_rk3"
-courant = 0.3
+kind = "{integrator}"
+courant = {courant}
 accel = {accel}
 max_dt = 0.01
 
@@ -188,14 +221,17 @@ every = {t}
         key = c.key,
         dim = c.dim,
         t = f(c.t_end),
-        kernel = c.kernel,
+        kernel = k.kernel,
+        switch = k.switch,
+        integrator = k.integrator,
+        courant = f(k.courant),
         x0 = f(c.interface),
         l = st(c.left),
         r = st(c.right),
     )
 }
 
-fn exact_of(c: &RiemannCase) -> Result<riemann::Solution, String> {
+pub(crate) fn exact_of(c: &RiemannCase) -> Result<riemann::Solution, String> {
     let s = |a: [f64; 4]| State {
         rho: a[0],
         p: a[1],
@@ -334,6 +370,7 @@ fn riemann_plot(
             x_label: "x".into(),
             y_label: (*name).into(),
             log_y: false,
+            log_x: false,
             series: vec![
                 Series {
                     label: "exact".into(),
@@ -416,7 +453,7 @@ fn physical_check(sec: &mut Section, runs: &[RiemannRun]) {
     ));
 }
 
-fn mm1_case(dim: usize) -> RiemannCase {
+pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
     RiemannCase {
         key: if dim == 1 { "mm1_1d" } else { "mm1_3d" },
         dim,
@@ -529,8 +566,9 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
     Ok(sec)
 }
 
-fn mm2_1d(ctx: &Ctx) -> Result<Section, String> {
-    let c = RiemannCase {
+/// Martí & Müller (2003) problem 2, the strong blast wave.
+pub(crate) fn mm2_case() -> RiemannCase {
+    RiemannCase {
         key: "mm2_1d",
         dim: 1,
         left: [1.0, 1000.0, 0.0, 0.0],
@@ -548,7 +586,11 @@ fn mm2_1d(ctx: &Ctx) -> Result<Section, String> {
         // step is set by the shell either way: a first run with accel = 0.3 took the same
         // ~5e-6 steps, because the shell's h is 37 times smaller than outside.
         accel: 0.0,
-    };
+    }
+}
+
+fn mm2_1d(ctx: &Ctx) -> Result<Section, String> {
+    let c = mm2_case();
     // The shell is compressed to N = W n = 37 in the computing frame, so h, and with it the
     // Courant step, is 37 times smaller there than outside: these runs take ~20 times the
     // steps of problem 1 at equal particle number.
@@ -911,6 +953,7 @@ fn wall_shocks(ctx: &Ctx) -> Result<Section, String> {
                 x_label: "x / x_shock".into(),
                 y_label: "n / n2".into(),
                 log_y: false,
+                log_x: false,
                 series: d_series,
             },
             Panel {
@@ -918,6 +961,7 @@ fn wall_shocks(ctx: &Ctx) -> Result<Section, String> {
                 x_label: "x / x_shock".into(),
                 y_label: "P / P2".into(),
                 log_y: false,
+                log_x: false,
                 series: p_series,
             },
         ],
@@ -946,12 +990,12 @@ fn orbit_r_phi(metric: &str, s: &Snapshot, a: usize) -> (f64, f64) {
     (r, phi)
 }
 
-const KERR_SPIN: f64 = 0.9;
+pub(crate) const KERR_SPIN: f64 = 0.9;
 
 /// Steps per radial period of the eccentric orbits.
 const ECC_STEPS: [f64; 3] = [400.0, 800.0, 1600.0];
 
-fn orbit_scene(
+pub(crate) fn orbit_scene(
     metric: &str,
     radius: f64,
     sense: &str,
@@ -959,6 +1003,20 @@ fn orbit_scene(
     t_end: f64,
     dt: f64,
     every: f64,
+) -> String {
+    orbit_scene_with(metric, radius, sense, factor, t_end, dt, every, "ssp_rk3")
+}
+
+/// As [`orbit_scene`] with the scene integrator named `integrator`.
+pub(crate) fn orbit_scene_with(
+    metric: &str,
+    radius: f64,
+    sense: &str,
+    factor: f64,
+    t_end: f64,
+    dt: f64,
+    every: f64,
+    integrator: &str,
 ) -> String {
     let spacetime = if metric == "schwarzschild" {
         "kind = \"schwarzschild_isotropic\"\nmass = 1.0".to_owned()
@@ -984,7 +1042,7 @@ kind = "geodesics"
 orbits = [{{ radius = {r}, sense = "{sense}", omega_factor = {fac} }}]
 
 [integrator]
-kind = "ssp_rk3"
+kind = "{integrator}"
 fixed_dt = {dt}
 
 [output]
@@ -999,10 +1057,14 @@ every = {every}
 }
 
 /// Unwrapped azimuth and areal radius over all snapshots: (t, phi, r).
-fn orbit_track(metric: &str, out: &Output) -> Result<Vec<(f64, f64, f64)>, String> {
-    let snaps = all_snapshots(out)?;
+pub(crate) fn orbit_track(metric: &str, out: &Output) -> Result<Vec<(f64, f64, f64)>, String> {
+    Ok(orbit_track_of(metric, &all_snapshots(out)?))
+}
+
+/// As [`orbit_track`], from the snapshots in order.
+pub(crate) fn orbit_track_of(metric: &str, snaps: &[Snapshot]) -> Vec<(f64, f64, f64)> {
     let mut track: Vec<(f64, f64, f64)> = Vec::new();
-    for s in &snaps {
+    for s in snaps {
         let (r, phi) = orbit_r_phi(metric, s, 0);
         let phi = match track.last() {
             Some(&(_, prev, _)) => {
@@ -1019,7 +1081,7 @@ fn orbit_track(metric: &str, out: &Output) -> Result<Vec<(f64, f64, f64)>, Strin
         };
         track.push((s.time, phi, r));
     }
-    Ok(track)
+    track
 }
 
 fn orbits(ctx: &Ctx) -> Result<Section, String> {
@@ -1237,6 +1299,7 @@ fn orbits(ctx: &Ctx) -> Result<Section, String> {
                 x_label: "orbits".into(),
                 y_label: "|phi - Omega t| (rad)".into(),
                 log_y: true,
+                log_x: false,
                 series: phase_plot,
             },
             Panel {
@@ -1244,6 +1307,7 @@ fn orbits(ctx: &Ctx) -> Result<Section, String> {
                 x_label: "orbits".into(),
                 y_label: "|r / r0 - 1|".into(),
                 log_y: true,
+                log_x: false,
                 series: radius_plot,
             },
         ],
@@ -1621,6 +1685,7 @@ fn michel(ctx: &Ctx) -> Result<Section, String> {
                 x_label: "r / M".into(),
                 y_label: "n".into(),
                 log_y: true,
+                log_x: false,
                 series: vec![
                     Series {
                         label: "exact".into(),
@@ -1639,6 +1704,7 @@ fn michel(ctx: &Ctx) -> Result<Section, String> {
                 x_label: "r / M".into(),
                 y_label: "u^r".into(),
                 log_y: false,
+                log_x: false,
                 series: vec![
                     Series {
                         label: "exact".into(),

@@ -33,12 +33,10 @@ pub(crate) fn take_wall() -> f64 {
 /// (`--reuse`; set once at start-up).
 pub(crate) static REUSE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-/// Reads back a complete earlier run of exactly `text` in `dir`, if there is one: its
-/// snapshots in order, the last one at the scene's end time and holding the same scene text,
-/// and the wall time from the diagnostics table's last row.
-fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
+/// The snapshot files a run wrote into `dir`, in order.
+pub(crate) fn snapshot_paths(dir: &Path) -> Result<Vec<std::path::PathBuf>, String> {
     let mut snapshots: Vec<_> = std::fs::read_dir(dir)
-        .ok()?
+        .map_err(|e| format!("{}: {e}", dir.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.file_name()
@@ -47,6 +45,14 @@ fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
         })
         .collect();
     snapshots.sort();
+    Ok(snapshots)
+}
+
+/// Reads back a complete earlier run of exactly `text` in `dir`, if there is one: its
+/// snapshots in order, the last one at the scene's end time and holding the same scene text,
+/// and the wall time from the diagnostics table's last row.
+fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
+    let snapshots = snapshot_paths(dir).ok()?;
     let last = Snapshot::read(snapshots.last()?).ok()?;
     if last.scene != text || (last.time - scene.end_time).abs() > 1e-9 * scene.end_time.max(1.0) {
         return None;

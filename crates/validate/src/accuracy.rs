@@ -1,0 +1,916 @@
+//! `cargo xtask accuracy [--quick]`: what accuracy costs in time. Sweeps resolution, kernel,
+//! integrator, Courant number and dissipation on problems with exact solutions, runs every
+//! configuration as a separate process (so that its CPU time and peak memory are its own),
+//! and writes `docs/accuracy.md` (`--quick`: `target/accuracy/quick/accuracy.md`) with the
+//! table, error-against-wall-time plots with the Pareto front, error-against-resolution plots
+//! with fitted orders, and a recommendation per problem drawn from the front.
+
+use crate::plot::{Panel, Series, Style, figure};
+use crate::problems::{
+    self, Knobs, RiemannCase, exact_of, l1, mm1_case, mm2_case, orbit_scene_with, orbit_track_of,
+};
+use grsph_io::Snapshot;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode, Stdio};
+
+/// Resource use of one run, measured by the run's own process.
+#[derive(Clone, Copy, Debug, Default)]
+struct Usage {
+    wall: f64,
+    cpu: f64,
+    peak_rss_mib: f64,
+}
+
+/// One configuration of a problem: a label and the scene's knobs.
+#[derive(Clone, Copy)]
+struct Config {
+    label: &'static str,
+    knobs: Knobs,
+}
+
+const fn cfg(
+    label: &'static str,
+    kernel: &'static str,
+    integrator: &'static str,
+    courant: f64,
+    switch: bool,
+) -> Config {
+    Config {
+        label,
+        knobs: Knobs {
+            kernel,
+            integrator,
+            courant,
+            switch,
+        },
+    }
+}
+
+/// The baseline and one-at-a-time variations around it.
+const BASE: Config = cfg("M4, RK3, C 0.3, switch", "M4", "ssp_rk3", 0.3, true);
+const M6: Config = cfg("M6", "M6", "ssp_rk3", 0.3, true);
+const C2: Config = cfg("Wendland C2", "wendland_c2", "ssp_rk3", 0.3, true);
+const C4: Config = cfg("Wendland C4", "wendland_c4", "ssp_rk3", 0.3, true);
+const C6: Config = cfg("Wendland C6", "wendland_c6", "ssp_rk3", 0.3, true);
+const RK2: Config = cfg("SSP-RK2", "M4", "ssp_rk2", 0.3, true);
+const LEAPFROG: Config = cfg("leapfrog", "M4", "leapfrog", 0.3, true);
+const COURANT_LOW: Config = cfg("Courant 0.15", "M4", "ssp_rk3", 0.15, true);
+const COURANT_HIGH: Config = cfg("Courant 0.6", "M4", "ssp_rk3", 0.6, true);
+const CONSTANT_ALPHA: Config = cfg("constant alpha = 1", "M4", "ssp_rk3", 0.3, false);
+
+/// The error measures of one run (NaN where a measure does not apply).
+#[derive(Clone, Copy, Debug)]
+struct Errors {
+    /// The measure the plots use.
+    main: f64,
+    /// Up to two more, for the table.
+    more: [f64; 2],
+}
+
+/// One finished (or failed) run.
+struct Record {
+    problem: &'static str,
+    config: &'static str,
+    /// Resolution: particles along x on the left (Riemann problems), steps per radial period
+    /// (orbit).
+    level: f64,
+    particles: usize,
+    steps: u64,
+    errors: Result<Errors, String>,
+    usage: Usage,
+    threads: usize,
+}
+
+/// The scene text of one run of a configuration at a level.
+type SceneFn = Box<dyn Fn(&Config, f64) -> String>;
+
+/// The errors, particle count and steps of one run, from its output folder.
+type ErrorsFn = Box<dyn Fn(&Path) -> Result<(Errors, usize, u64), String>>;
+
+/// A problem of the sweep.
+struct Problem {
+    key: &'static str,
+    title: &'static str,
+    /// Names of `Errors::main` and `Errors::more`.
+    measures: [&'static str; 3],
+    /// What `level` counts.
+    level_name: &'static str,
+    configs: Vec<Config>,
+    levels: Vec<f64>,
+    /// The scene text of one run.
+    scene: SceneFn,
+    /// The errors of one run from its output folder.
+    errors: ErrorsFn,
+    /// The linear resolution of a level (for the fitted order).
+    resolution: fn(f64) -> f64,
+}
+
+fn last_snapshot(dir: &Path) -> Result<Snapshot, String> {
+    let snaps = crate::scene::snapshot_paths(dir)?;
+    let p = snaps.last().ok_or("the run wrote no snapshot")?;
+    Snapshot::read(p).map_err(|e| e.to_string())
+}
+
+/// A Riemann problem (1D or 3D) with L1 of n, v and P over the case's window.
+fn riemann_problem(
+    key: &'static str,
+    title: &'static str,
+    case: RiemannCase,
+    configs: Vec<Config>,
+    levels: Vec<f64>,
+) -> Problem {
+    let c2 = case.clone();
+    let c = case;
+    Problem {
+        key,
+        title,
+        measures: ["L1(n)", "L1(v)", "L1(P)"],
+        level_name: "particles along x (left state)",
+        configs,
+        levels,
+        scene: Box::new(move |cfg, level| {
+            // M6 reaches 3h (2.4h for M4 at eta 1.2): the transverse box must be wider.
+            let mut c = c.clone();
+            if cfg.knobs.kernel == "M6" {
+                c.width_cells *= 1.25;
+            }
+            problems::riemann_scene_with(&c, level as usize, &cfg.knobs)
+        }),
+        errors: Box::new(move |dir| {
+            let c = &c2;
+            let sol = exact_of(c)?;
+            let s = last_snapshot(dir)?;
+            let t = s.time;
+            let ex = |a: usize| sol.sample((s.x[a][0] - c.interface) / t);
+            let keep = |a: usize| s.x[a][0] >= c.window.0 && s.x[a][0] <= c.window.1;
+            let e = Errors {
+                main: l1(&s, &keep, &|a| s.n[a], &|a| ex(a).rho),
+                more: [
+                    l1(&s, &keep, &|a| s.v[a][0], &|a| ex(a).v),
+                    l1(&s, &keep, &|a| s.p[a], &|a| ex(a).p),
+                ],
+            };
+            Ok((e, s.len(), s.step))
+        }),
+        resolution: |l| l,
+    }
+}
+
+/// A 3D wall shock: cold streams at W = 10 collide at x = 0 (Rosswog 2010, J. Comput. Phys.
+/// 229, 8591, sect. 4); L1 of n/n2 over |x| < 0.4 against the exact jump conditions.
+fn wall_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
+    const W: f64 = 10.0;
+    let v = (1.0 - 1.0 / (W * W)).sqrt();
+    let case = RiemannCase {
+        key: "acc_wall_3d",
+        dim: 3,
+        left: [1.0, 1e-6, v, 0.0],
+        right: [1.0, 1e-6, -v, 0.0],
+        t_end: 0.5,
+        lo: -1.0,
+        hi: 1.0,
+        interface: 0.0,
+        window: (-0.4, 0.4),
+        kernel: "M4",
+        width_cells: 8.0,
+        accel: 0.3,
+    };
+    Problem {
+        key: "wall_3d",
+        title: "Wall shock, 3D, W = 10",
+        measures: ["L1(n)/n2", "L1(v)", "-"],
+        level_name: "particles along x per side",
+        configs,
+        levels,
+        scene: Box::new(move |cfg, level| {
+            let mut c = case.clone();
+            if cfg.knobs.kernel == "M6" {
+                c.width_cells *= 1.25;
+            }
+            problems::riemann_scene_with(&c, level as usize, &cfg.knobs)
+        }),
+        errors: Box::new(|dir| {
+            let s = last_snapshot(dir)?;
+            let t = s.time;
+            let ex = grsph_exact::wall::WallShock::new(5.0 / 3.0, W, 1.0);
+            let keep = |a: usize| s.x[a][0].abs() < 0.4;
+            let sample = |a: usize| ex.sample(s.x[a][0].abs(), t);
+            let main = l1(&s, &keep, &|a| s.n[a], &|a| sample(a).0) / ex.n2;
+            // The exact velocity is odd in x: -v on the right side.
+            let lv = l1(&s, &keep, &|a| s.v[a][0], &|a| {
+                sample(a).1 * -s.x[a][0].signum()
+            });
+            Ok((
+                Errors {
+                    main,
+                    more: [lv, f64::NAN],
+                },
+                s.len(),
+                s.step,
+            ))
+        }),
+        resolution: |l| l,
+    }
+}
+
+/// An eccentric equatorial orbit of dust around a Kerr hole (a = 0.9, apoastron 10 M, angular
+/// velocity 0.9 of circular), 10 radial periods: relative error of the periastron advance.
+fn orbit_problem(configs: Vec<Config>, levels: Vec<f64>) -> Result<Problem, String> {
+    use grsph_exact::orbits::{EquatorialOrbit, circular_omega};
+    let a = problems::KERR_SPIN;
+    let factor = 0.9;
+    let orbit =
+        EquatorialOrbit::from_turning_point(1.0, a, 10.0, factor * circular_omega(1.0, a, 10.0))
+            .map_err(|e| e.to_string())?;
+    let (exact, t_r) = (orbit.periastron_advance(), orbit.radial_period());
+    Ok(Problem {
+        key: "kerr_orbit",
+        title: "Eccentric Kerr orbit (dust, a = 0.9)",
+        measures: ["advance error", "-", "-"],
+        level_name: "steps per radial period",
+        configs,
+        levels,
+        scene: Box::new(move |cfg, n| {
+            orbit_scene_with(
+                "kerr",
+                10.0,
+                "prograde",
+                factor,
+                10.0 * t_r,
+                t_r / n,
+                t_r / 8.0,
+                cfg.knobs.integrator,
+            )
+        }),
+        errors: Box::new(move |dir| {
+            let snaps = crate::scene::snapshot_paths(dir)?;
+            let snaps: Vec<Snapshot> = snaps
+                .iter()
+                .map(|p| Snapshot::read(p).map_err(|e| e.to_string()))
+                .collect::<Result<_, _>>()?;
+            let track = orbit_track_of("kerr", &snaps);
+            let step = snaps.last().map_or(0, |s| s.step);
+            let &(_, phi, _) = track.last().ok_or("no snapshots")?;
+            let advance = phi / 10.0 - 2.0 * std::f64::consts::PI;
+            Ok((
+                Errors {
+                    main: (advance - exact).abs() / exact,
+                    more: [f64::NAN; 2],
+                },
+                1,
+                step,
+            ))
+        }),
+        resolution: |l| l,
+    })
+}
+
+/// The sweep: full, or the `--quick` subset.
+fn problems(quick: bool) -> Result<Vec<Problem>, String> {
+    if quick {
+        return Ok(vec![
+            riemann_problem(
+                "mm1_1d",
+                "Martí & Müller problem 1, 1D",
+                mm1_case(1),
+                vec![BASE, M6],
+                vec![250.0, 500.0, 1000.0],
+            ),
+            orbit_problem(
+                vec![
+                    cfg("SSP-RK3", "M4", "ssp_rk3", 0.3, true),
+                    cfg("leapfrog", "M4", "leapfrog", 0.3, true),
+                ],
+                vec![100.0, 200.0, 400.0],
+            )?,
+            wall_problem(vec![BASE], vec![8.0, 12.0]),
+        ]);
+    }
+    Ok(vec![
+        riemann_problem(
+            "mm1_1d",
+            "Martí & Müller problem 1, 1D",
+            mm1_case(1),
+            vec![
+                BASE,
+                M6,
+                C2,
+                C4,
+                C6,
+                RK2,
+                LEAPFROG,
+                COURANT_LOW,
+                COURANT_HIGH,
+                CONSTANT_ALPHA,
+            ],
+            vec![250.0, 500.0, 1000.0, 2000.0],
+        ),
+        riemann_problem(
+            "blast_1d",
+            "Strong blast wave (Martí & Müller problem 2), 1D",
+            mm2_case(),
+            vec![BASE, M6, C4, CONSTANT_ALPHA],
+            // The shell (N = 37 n) sets a global step 37 times below the ambient one: cost
+            // grows like the square of the particle number (800 would take 200 s per run).
+            vec![50.0, 100.0, 200.0, 400.0],
+        ),
+        orbit_problem(
+            vec![
+                cfg("SSP-RK3", "M4", "ssp_rk3", 0.3, true),
+                cfg("SSP-RK2", "M4", "ssp_rk2", 0.3, true),
+                cfg("leapfrog", "M4", "leapfrog", 0.3, true),
+            ],
+            vec![100.0, 200.0, 400.0, 800.0, 1600.0],
+        )?,
+        riemann_problem(
+            "mm1_3d",
+            "Martí & Müller problem 1, 3D",
+            mm1_case(3),
+            vec![BASE, M6, CONSTANT_ALPHA],
+            vec![12.0, 18.0, 27.0, 40.0],
+        ),
+        wall_problem(vec![BASE, M6, CONSTANT_ALPHA], vec![12.0, 24.0, 48.0, 96.0]),
+    ])
+}
+
+// ---------------------------------------------------------------------------------------------
+// Running one scene in a child process
+
+/// Child mode (`grsph-validate --run-one DIR [MAX_STEPS]`): runs `DIR/scene.toml` into DIR
+/// (at most MAX_STEPS steps) and writes `DIR/usage.txt` with its wall time, CPU time and peak
+/// resident memory.
+pub(crate) fn run_one(dir: &Path, max_steps: Option<u64>) -> ExitCode {
+    let r = (|| -> Result<(), String> {
+        let path = dir.join("scene.toml");
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let scene = grsph_io::Scene::from_toml(&text, &path.display().to_string())
+            .map_err(|e| e.to_string())?;
+        let opts = grsph::run::RunOptions {
+            out_dir: dir.to_path_buf(),
+            scene_text: text,
+            progress: false,
+            overwrite: true,
+            max_steps,
+            ..grsph::run::RunOptions::default()
+        };
+        let start = std::time::Instant::now();
+        grsph::run::run(&scene, &opts).map_err(|e| e.to_string())?;
+        let wall = start.elapsed().as_secs_f64();
+        let (cpu, rss) = self_usage();
+        std::fs::write(dir.join("usage.txt"), format!("{wall} {cpu} {rss}\n"))
+            .map_err(|e| e.to_string())
+    })();
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// This process's CPU time (user + system, seconds) and peak resident set (MiB), from Linux's
+/// /proc (NaN elsewhere). The CPU times in /proc/self/stat are in clock ticks of 1/100 s
+/// (USER_HZ, fixed by the Linux ABI).
+fn self_usage() -> (f64, f64) {
+    let cpu = std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            // Fields after the command name (which may hold spaces) in parentheses.
+            let rest = s.rsplit_once(')')?.1;
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            // utime and stime are fields 14 and 15 of the full line, 12 and 13 of the rest.
+            let ut: f64 = f.get(11)?.parse().ok()?;
+            let st: f64 = f.get(12)?.parse().ok()?;
+            Some((ut + st) / 100.0)
+        })
+        .unwrap_or(f64::NAN);
+    let rss = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+            let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+            Some(kib / 1024.0)
+        })
+        .unwrap_or(f64::NAN);
+    (cpu, rss)
+}
+
+/// Runs `text` in a child process in `dir` with `threads` rayon threads.
+fn run_child(
+    dir: &Path,
+    text: &str,
+    threads: usize,
+    max_steps: Option<u64>,
+) -> Result<Usage, String> {
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    std::fs::write(dir.join("scene.toml"), text).map_err(|e| e.to_string())?;
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut cmd = Command::new(exe);
+    cmd.arg("--run-one").arg(dir);
+    if let Some(m) = max_steps {
+        cmd.arg(m.to_string());
+    }
+    let out = cmd
+        .env("RAYON_NUM_THREADS", threads.to_string())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .output()
+        .map_err(|e| e.to_string())?;
+    if !out.status.success() {
+        let msg = String::from_utf8_lossy(&out.stderr);
+        return Err(msg.lines().last().unwrap_or("failed").trim().to_owned());
+    }
+    let u = std::fs::read_to_string(dir.join("usage.txt")).map_err(|e| e.to_string())?;
+    let v: Vec<f64> = u
+        .split_whitespace()
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    match v[..] {
+        [wall, cpu, peak_rss_mib] => Ok(Usage {
+            wall,
+            cpu,
+            peak_rss_mib,
+        }),
+        _ => Err(format!("{}: unreadable usage record", dir.display())),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cost per particle: 3D box, M6, 1e5 and 1e6 particles
+
+/// A periodic 3D box of ideal gas with a velocity field (W up to about 1.2), M6, full
+/// dissipation: a few steps at 1e5 and 1e6 particles for bytes per particle and time per
+/// particle-step.
+fn box_scene(side: usize) -> String {
+    let spacing = 1.0 / side as f64;
+    format!(
+        r#"name = "cost_box_{side}"
+dimension = 3
+end_time = 1.0
+
+[spacetime]
+kind = "minkowski"
+
+[domain]
+lo = [0.0, 0.0, 0.0]
+hi = [1.0, 1.0, 1.0]
+periodic = [true, true, true]
+
+[eos]
+kind = "ideal_gas"
+gamma = 1.6666666666666667
+
+[kernel]
+kind = "M6"
+
+[particles]
+kind = "uniform"
+lattice = "cubic"
+spacing = {spacing:?}
+state = {{ n = 1.0, p = 1.0, v = [0.3, 0.2, 0.0] }}
+perturbation = 0.1
+
+[integrator]
+kind = "ssp_rk3"
+courant = 0.3
+
+[output]
+every = 1.0
+"#
+    )
+}
+
+// ---------------------------------------------------------------------------------------------
+// The report
+
+fn fmt_e(v: f64) -> String {
+    if v.is_nan() {
+        "-".into()
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// Indices of the records on the Pareto front of (wall, error): none other is at least as fast
+/// and at least as accurate, with one of the two strictly; sorted by wall time.
+fn pareto(points: &[(f64, f64)]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..points.len())
+        .filter(|&i| points[i].0.is_finite() && points[i].1.is_finite() && points[i].1 > 0.0)
+        .collect();
+    idx.sort_by(|&a, &b| {
+        points[a]
+            .0
+            .total_cmp(&points[b].0)
+            .then(points[a].1.total_cmp(&points[b].1))
+    });
+    let mut front = Vec::new();
+    let mut best = f64::INFINITY;
+    for i in idx {
+        if points[i].1 < best {
+            best = points[i].1;
+            front.push(i);
+        }
+    }
+    front
+}
+
+#[allow(clippy::print_stdout)]
+pub(crate) fn main(quick: bool) -> ExitCode {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let (report, plots, runs) = if quick {
+        let d = root.join("target/accuracy/quick");
+        (d.join("accuracy.md"), d.join("plots"), d.join("runs"))
+    } else {
+        (
+            root.join("docs/accuracy.md"),
+            root.join("docs/accuracy"),
+            root.join("target/accuracy/runs"),
+        )
+    };
+    for d in [&plots, &runs] {
+        if let Err(e) = std::fs::create_dir_all(d) {
+            eprintln!("{}: cannot create: {e}", d.display());
+            return ExitCode::FAILURE;
+        }
+    }
+    crate::plot::init_fonts();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let problems = match problems(quick) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("accuracy: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let total_runs: usize = problems
+        .iter()
+        .map(|p| p.configs.len() * p.levels.len())
+        .sum();
+    let start = std::time::Instant::now();
+    let mut records: Vec<Record> = Vec::new();
+    let mut k = 0;
+    for p in &problems {
+        for c in &p.configs {
+            for &level in &p.levels {
+                k += 1;
+                let name = format!(
+                    "{}_{}_{level}",
+                    p.key,
+                    c.label.replace(|ch: char| !ch.is_ascii_alphanumeric(), "_")
+                );
+                let dir = runs.join(&name);
+                let text = (p.scene)(c, level);
+                let res = run_child(&dir, &text, threads, None)
+                    .and_then(|u| (p.errors)(&dir).map(|(e, n, s)| (u, e, n, s)));
+                let rec = match res {
+                    Ok((usage, e, particles, steps)) => Record {
+                        problem: p.key,
+                        config: c.label,
+                        level,
+                        particles,
+                        steps,
+                        errors: Ok(e),
+                        usage,
+                        threads,
+                    },
+                    Err(e) => Record {
+                        problem: p.key,
+                        config: c.label,
+                        level,
+                        particles: 0,
+                        steps: 0,
+                        errors: Err(e),
+                        usage: Usage::default(),
+                        threads,
+                    },
+                };
+                eprintln!(
+                    "accuracy [{k}/{total_runs}, {:.0} s]: {} / {} / {level}: {}",
+                    start.elapsed().as_secs_f64(),
+                    p.key,
+                    c.label,
+                    match &rec.errors {
+                        Ok(e) => format!(
+                            "{} = {} in {:.2} s wall, {:.2} s CPU, {:.0} MiB",
+                            p.measures[0],
+                            fmt_e(e.main),
+                            rec.usage.wall,
+                            rec.usage.cpu,
+                            rec.usage.peak_rss_mib
+                        ),
+                        Err(e) => format!("FAILED: {e}"),
+                    }
+                );
+                records.push(rec);
+            }
+        }
+    }
+    // Cost per particle (full sweep only: the 1e6 box needs a few GiB and minutes).
+    let mut cost = Vec::new();
+    if !quick {
+        for (side, steps) in [(46usize, 3u64), (100, 2)] {
+            let dir = runs.join(format!("cost_box_{side}"));
+            eprintln!("accuracy: cost box {side}^3 ...");
+            match run_child(&dir, &box_scene(side), threads, Some(steps)) {
+                Ok(u) => cost.push((side * side * side, steps, u, Ok(()))),
+                Err(e) => cost.push((side * side * side, steps, Usage::default(), Err(e))),
+            }
+        }
+    }
+    let md = write_report(&problems, &records, &cost, &plots, quick, threads);
+    let md = match md {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("accuracy: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if let Err(e) = std::fs::write(&report, md) {
+        eprintln!("{}: cannot write: {e}", report.display());
+        return ExitCode::FAILURE;
+    }
+    let failed = records.iter().filter(|r| r.errors.is_err()).count();
+    println!(
+        "accuracy: {} runs ({failed} failed) in {:.0} s; report {}",
+        records.len(),
+        start.elapsed().as_secs_f64(),
+        report.display()
+    );
+    ExitCode::SUCCESS
+}
+
+fn write_report(
+    problems: &[Problem],
+    records: &[Record],
+    cost: &[(usize, u64, Usage, Result<(), String>)],
+    plots: &Path,
+    quick: bool,
+    threads: usize,
+) -> Result<String, String> {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "<!-- Generated by `cargo xtask accuracy{}`; do not edit by hand. -->\n",
+        if quick { " --quick" } else { "" }
+    );
+    let _ = writeln!(md, "# What accuracy costs in time\n");
+    let _ = writeln!(
+        md,
+        "Each run is a scene run in its own process on {threads} threads (release build), so \
+         that its wall time, CPU time (user + system) and peak resident memory are its own; \
+         errors are measured against exact solutions exactly as in `docs/validation.md` \
+         (volume-weighted L1 over the stated window). The baseline configuration is the \
+         validation suite's (M4, eta 1.2, SSP-RK3, Courant 0.3, viscosity and conductivity \
+         with the Morris & Monaghan switch); each other configuration changes one choice. \
+         Kernels use their usual eta (M6 1.0; Wendland C2 1.3, C4 1.5, C6 1.7). Orders are \
+         least-squares slopes of ln(error) against ln(resolution) over all levels. Wall times \
+         on a shared 2-core machine scatter by 10-20% between repeats.\n"
+    );
+    for p in problems {
+        let recs: Vec<&Record> = records.iter().filter(|r| r.problem == p.key).collect();
+        let _ = writeln!(md, "## {}\n", p.title);
+        let _ = writeln!(
+            md,
+            "Resolution: {}. Measures: {}.\n",
+            p.level_name,
+            p.measures
+                .iter()
+                .filter(|m| **m != "-")
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(
+            md,
+            "| configuration | level | particles | steps | {} | {} | {} | wall (s) | CPU (s) | peak RSS (MiB) | particle-steps/s | threads |",
+            p.measures[0], p.measures[1], p.measures[2]
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for r in &recs {
+            match &r.errors {
+                Ok(e) => {
+                    let _ = writeln!(
+                        md,
+                        "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} | {:.0} | {:.3e} | {} |",
+                        r.config,
+                        r.level,
+                        r.particles,
+                        r.steps,
+                        fmt_e(e.main),
+                        fmt_e(e.more[0]),
+                        fmt_e(e.more[1]),
+                        r.usage.wall,
+                        r.usage.cpu,
+                        r.usage.peak_rss_mib,
+                        r.particles as f64 * r.steps as f64 / r.usage.wall,
+                        r.threads
+                    );
+                }
+                Err(e) => {
+                    let _ = writeln!(
+                        md,
+                        "| {} | {} | - | - | failed: {} | | | | | | | {} |",
+                        r.config,
+                        r.level,
+                        e.replace('|', "/"),
+                        r.threads
+                    );
+                }
+            }
+        }
+        // Orders per configuration.
+        let _ = writeln!(md, "\nFitted orders of {} in resolution:\n", p.measures[0]);
+        let mut err_series = Vec::new();
+        let mut time_series = Vec::new();
+        for c in &p.configs {
+            let pts: Vec<(f64, f64, f64)> = recs
+                .iter()
+                .filter(|r| r.config == c.label)
+                .filter_map(|r| {
+                    r.errors
+                        .as_ref()
+                        .ok()
+                        .map(|e| ((p.resolution)(r.level), e.main, r.usage.wall))
+                })
+                .filter(|q| q.1.is_finite() && q.1 > 0.0)
+                .collect();
+            let order = if pts.len() >= 2 {
+                let x: Vec<f64> = pts.iter().map(|q| q.0).collect();
+                let y: Vec<f64> = pts.iter().map(|q| q.1).collect();
+                problems::order(&x, &y)
+            } else {
+                f64::NAN
+            };
+            let _ = writeln!(
+                md,
+                "- {}: {}",
+                c.label,
+                if order.is_finite() {
+                    format!("{order:.2}")
+                } else {
+                    "-".into()
+                }
+            );
+            err_series.push(Series {
+                label: format!(
+                    "{} ({})",
+                    c.label,
+                    if order.is_finite() {
+                        format!("{order:.2}")
+                    } else {
+                        "-".into()
+                    }
+                ),
+                points: pts.iter().map(|q| (q.0, q.1)).collect(),
+                style: Style::LineDots,
+            });
+            time_series.push(Series {
+                label: c.label.to_owned(),
+                points: pts.iter().map(|q| (q.2, q.1)).collect(),
+                style: Style::LineDots,
+            });
+        }
+        // Pareto front of all runs.
+        let ok: Vec<(&Record, f64)> = recs
+            .iter()
+            .filter_map(|r| r.errors.as_ref().ok().map(|e| (*r, e.main)))
+            .collect();
+        let pts: Vec<(f64, f64)> = ok.iter().map(|(r, e)| (r.usage.wall, *e)).collect();
+        let front = pareto(&pts);
+        time_series.push(Series {
+            label: "Pareto front".into(),
+            points: front.iter().map(|&i| pts[i]).collect(),
+            style: Style::Front,
+        });
+        let _ = writeln!(
+            md,
+            "\nPareto front (no other run is both faster and more accurate), by wall time:\n"
+        );
+        for &i in &front {
+            let (r, e) = ok[i];
+            let _ = writeln!(
+                md,
+                "- {} at level {}: {} = {}, {:.2} s",
+                r.config,
+                r.level,
+                p.measures[0],
+                fmt_e(e),
+                r.usage.wall
+            );
+        }
+        let _ = writeln!(md, "\n{}\n", recommendation(p, &ok, &front));
+        let file = format!("{}_cost.png", p.key);
+        figure(
+            &plots.join(&file),
+            &[
+                Panel {
+                    title: format!("{}: error against wall time", p.key),
+                    x_label: "wall time (s)".into(),
+                    y_label: p.measures[0].into(),
+                    log_y: true,
+                    log_x: true,
+                    series: time_series,
+                },
+                Panel {
+                    title: format!("{}: error against resolution", p.key),
+                    x_label: p.level_name.into(),
+                    y_label: p.measures[0].into(),
+                    log_y: true,
+                    log_x: true,
+                    series: err_series,
+                },
+            ],
+        )?;
+        let rel = if quick {
+            format!("plots/{file}")
+        } else {
+            format!("accuracy/{file}")
+        };
+        let _ = writeln!(md, "![{file}]({rel})\n");
+    }
+    if !cost.is_empty() {
+        let _ = writeln!(md, "## Cost per particle, 3D\n");
+        let _ = writeln!(
+            md,
+            "A periodic unit box of ideal gas (n = 1, P = 1, v = (0.3, 0.2, 0), lattice \
+             perturbed by 0.1 spacings), M6 (about 113 neighbours), full dissipation, SSP-RK3 \
+             at Courant 0.3, on Minkowski, on {threads} threads. The runs include set-up (the \
+             first h-N iterations from lattice guesses, the first list build) and output, so \
+             time per particle-step here is an upper bound of the stepping cost; the criterion \
+             benches (`docs/benchmarks.md`) time the passes alone. Bytes per particle are the \
+             process's peak resident memory over the particle count.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| particles | steps | wall (s) | CPU (s) | peak RSS (MiB) | bytes per particle | CPU us per particle-step |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+        for (n, steps, u, r) in cost {
+            match r {
+                Ok(()) => {
+                    let _ = writeln!(
+                        md,
+                        "| {n} | {steps} | {:.1} | {:.1} | {:.0} | {:.0} | {:.1} |",
+                        u.wall,
+                        u.cpu,
+                        u.peak_rss_mib,
+                        u.peak_rss_mib * 1024.0 * 1024.0 / *n as f64,
+                        u.cpu / (*n as f64 * *steps as f64) * 1e6
+                    );
+                }
+                Err(e) => {
+                    let _ = writeln!(
+                        md,
+                        "| {n} | {steps} | failed: {} | | | | |",
+                        e.replace('|', "/")
+                    );
+                }
+            }
+        }
+        let _ = writeln!(md);
+    }
+    Ok(md)
+}
+
+/// A recommendation drawn from the front: the configuration that gives the lowest error, the
+/// one on the front most often, and what the cheapest run buys.
+fn recommendation(p: &Problem, ok: &[(&Record, f64)], front: &[usize]) -> String {
+    let Some(&best) = front.last() else {
+        return "No run completed.".into();
+    };
+    let mut counts: Vec<(&str, usize)> = Vec::new();
+    for &i in front {
+        let c = ok[i].0.config;
+        match counts.iter_mut().find(|x| x.0 == c) {
+            Some(x) => x.1 += 1,
+            None => counts.push((c, 1)),
+        }
+    }
+    counts.sort_by_key(|c| std::cmp::Reverse(c.1));
+    let (br, be) = ok[best];
+    let (fr, fe) = ok[front[0]];
+    format!(
+        "**Recommendation** (from the front): the most accurate run is {} at level {} \
+         ({} = {}, {:.2} s); the configuration on the front most often is {} ({} of {} \
+         points); the cheapest run, {} at level {}, gives {} in {:.2} s. To reach an error \
+         between these, pick the front point just below it.",
+        br.config,
+        br.level,
+        p.measures[0],
+        fmt_e(be),
+        br.usage.wall,
+        counts[0].0,
+        counts[0].1,
+        front.len(),
+        fr.config,
+        fr.level,
+        fmt_e(fe),
+        fr.usage.wall
+    )
+}
