@@ -61,6 +61,15 @@ fn every_builtin_scene_validates_and_its_passes_resolve_as_compiled() {
     }
 }
 
+/// Runs `f` on a worker of a fresh two-thread rayon pool.
+fn own_pool<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("a rayon pool")
+        .install(f)
+}
+
 #[test]
 fn passes_that_are_off_never_run() {
     // Minimal: Minkowski, no dissipation.
@@ -69,8 +78,10 @@ fn passes_that_are_off_never_run() {
         "[effects]\nviscosity = false\nconductivity = false",
     );
     let scene = Scene::from_toml(&text, "tube").unwrap();
-    // The runner counts on the rayon worker it runs on: read the counters there.
-    let (before, s, c) = rayon::scope(|_| {
+    // The runner counts on the rayon worker it runs on: read the counters there, on a pool
+    // of this test's own (the global pool's workers also run other tests' jobs under
+    // `cargo test`, which would add their passes).
+    let (before, s, c) = own_pool(|| {
         let before = counts();
         let s = run(&scene, &opts(&tmp("minimal"), &text, Some(5))).unwrap();
         (before, s, counts())
@@ -97,8 +108,10 @@ fn passes_that_are_off_never_run() {
     // FLRW with dissipation: every pass runs.
     let text = tube("[spacetime]\nkind = \"flrw\"\nt0 = 1.0\nexponent = 0.5", "");
     let scene = Scene::from_toml(&text, "tube").unwrap();
-    // The runner counts on the rayon worker it runs on: read the counters there.
-    let (before, c) = rayon::scope(|_| {
+    // The runner counts on the rayon worker it runs on: read the counters there, on a pool
+    // of this test's own (the global pool's workers also run other tests' jobs under
+    // `cargo test`, which would add their passes).
+    let (before, c) = own_pool(|| {
         let before = counts();
         run(&scene, &opts(&tmp("full"), &text, Some(3))).unwrap();
         (before, counts())
@@ -113,8 +126,10 @@ fn passes_that_are_off_never_run() {
     // Dust: no neighbour search and no pair loop at all.
     let text = grsph::scenes::builtin("circular_orbit_kerr").unwrap();
     let scene = Scene::from_toml(text, "kerr").unwrap();
-    // The runner counts on the rayon worker it runs on: read the counters there.
-    let (before, s, c) = rayon::scope(|_| {
+    // The runner counts on the rayon worker it runs on: read the counters there, on a pool
+    // of this test's own (the global pool's workers also run other tests' jobs under
+    // `cargo test`, which would add their passes).
+    let (before, s, c) = own_pool(|| {
         let before = counts();
         let s = run(&scene, &opts(&tmp("dust"), text, Some(20))).unwrap();
         (before, s, counts())

@@ -3,7 +3,8 @@
 //!   the listed candidates beyond the support add exact zeros and the summed sets are sorted.
 //! - Runs through the runner (with its Morton reordering every 32 steps) are bitwise
 //!   identical on 1 and 2 threads.
-//! - After the first steps, an SSP-RK3 step that does not rebuild the lists allocates nothing.
+//! (The allocation test is `tests/issue_6_no_alloc.rs`, alone in its binary: it counts every
+//! thread's allocations.)
 
 mod common;
 
@@ -12,12 +13,6 @@ use grsph::integrate::{TimestepControl, Workspace, ssp_rk3_from};
 use grsph::kernel::QuinticSpline;
 use grsph::metric::KerrSchild;
 use grsph::sph::{FullDissipation, IdealGas, SphParams, State};
-use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
-use std::alloc::System;
-
-#[global_allocator]
-static GLOBAL: &StatsAlloc<System> = &INSTRUMENTED_SYSTEM;
-
 type System3 = grsph::sph::Sph<KerrSchild, QuinticSpline, IdealGas, FullDissipation, 3>;
 
 fn cloud(skin: f64) -> (System3, State) {
@@ -156,50 +151,5 @@ fn runs_with_reordering_are_bitwise_identical_on_one_and_two_threads() {
     assert!(
         a.id.windows(2).any(|w| w[0] > w[1]),
         "no reordering took place"
-    );
-}
-
-#[test]
-fn a_step_without_a_list_rebuild_allocates_nothing() {
-    // Skin 0.5 and short steps: the cloud (W up to 3) moves too little to use up the skin,
-    // so the measured steps run on reused lists.
-    let (mut sys, mut st) = cloud(0.5);
-    let control = TimestepControl::Fixed(1e-3);
-    let mut out = State::zeros(st.len());
-    let mut ws = Workspace::new(&st);
-    let mut t = 0.0;
-    let mut step = |sys: &mut System3, st: &mut State, t: &mut f64| {
-        sys.rhs(*t, st, &mut out).unwrap();
-        let dt = sys.timestep(&out, &control);
-        ssp_rk3_from(sys, *t, dt, st, &mut ws, Some(&out)).unwrap();
-        *t += dt;
-    };
-    // The steps run on a worker of rayon's pool, as the runner's time loop does: parallel
-    // calls from outside the pool go through its injector queue, which allocates a block
-    // every few dozen calls.
-    let (change, rebuilt) = rayon::scope(|_| {
-        // Warm-up: buffers reach their sizes, the workers' deques and scratch theirs.
-        for _ in 0..3 {
-            step(&mut sys, &mut st, &mut t);
-        }
-        let rebuilds = grsph::sph::passes::counts().neighbour_rebuilds;
-        let region = Region::new(GLOBAL);
-        for _ in 0..3 {
-            step(&mut sys, &mut st, &mut t);
-        }
-        let change = region.change();
-        (
-            change,
-            grsph::sph::passes::counts().neighbour_rebuilds - rebuilds,
-        )
-    });
-    assert_eq!(
-        rebuilt, 0,
-        "precondition: the measured steps must not rebuild the lists"
-    );
-    assert_eq!(
-        (change.allocations, change.reallocations),
-        (0, 0),
-        "allocations in three steps"
     );
 }
