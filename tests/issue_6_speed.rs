@@ -3,8 +3,9 @@
 //!   the listed candidates beyond the support add exact zeros and the summed sets are sorted.
 //! - Runs through the runner (with its Morton reordering every 32 steps) are bitwise
 //!   identical on 1 and 2 threads.
-//! (The allocation test is `tests/issue_6_no_alloc.rs`, alone in its binary: it counts every
-//! thread's allocations.)
+//!
+//! The allocation test is `tests/issue_6_no_alloc.rs`, alone in its binary: it counts every
+//! thread's allocations.
 
 mod common;
 
