@@ -2,7 +2,7 @@
 //! states, turned into evolved variables once the densities are known.
 
 use crate::RunError;
-use grsph_io::scene::{FluidState, Lattice, ParticlesSpec, Scene};
+use grsph_io::scene::{FluidState, Lattice, ParticlesSpec, RiemannLattice, Scene};
 use grsph_metric::Metric;
 use rand::{RngExt, SeedableRng};
 
@@ -31,10 +31,12 @@ pub(crate) fn generate(
             count_left,
             left,
             right,
+            lattice,
+            perturbation,
         } => {
             // Equal nu: the left spacing along x is (interface - lo) / count_left; each side's
-            // transverse spacing fits its periodic width and its x spacing then makes the
-            // density exact: a_x = nu / (n prod a_t).
+            // transverse layer fits its periodic width and its x spacing then makes the
+            // density exact: a_x = nu / (n * transverse area per particle).
             let a_left = (interface - dom.lo[0]) / *count_left as f64;
             // Lattices of the computing-frame density N = sqrt(gamma) W n (eq. 11) of each
             // state, evaluated at the middle of its side (exact for the flat slabs the
@@ -49,33 +51,34 @@ pub(crate) fn generate(
             let n_comp_left = left.n * frame(&centre(dom.lo[0], *interface), left)?;
             let n_comp_right = right.n * frame(&centre(*interface, dom.hi[0]), right)?;
             let nu = n_comp_left * a_left.powi(d as i32);
+            let lo_t = [dom.lo.get(1).copied(), dom.lo.get(2).copied()];
+            let width = |k: usize| dom.hi[k] - dom.lo[k];
             let mut seeds = Vec::new();
             for (state, n_comp, x0, x1, forward) in [
                 (left, n_comp_left, dom.lo[0], *interface, false),
                 (right, n_comp_right, *interface, dom.hi[0], true),
             ] {
-                let nominal = (nu / n_comp).powf(1.0 / d as f64);
-
-                let mut trans: Vec<(f64, f64, usize)> = Vec::new();
-                for k in 1..d {
-                    let len = dom.hi[k] - dom.lo[k];
-                    let count = (len / nominal).round().max(1.0) as usize;
-                    trans.push((dom.lo[k], len / count as f64, count));
-                }
-                let cross: f64 = trans.iter().map(|t| t.1).product();
-                let ax = nu / (n_comp * cross);
+                let layer = TransverseLayer::fit(d, nu / n_comp, *lattice, width);
+                let ax = nu / (n_comp * layer.area);
                 let nx = ((x1 - x0) / ax).round() as usize;
                 for i in 0..nx {
-                    // Rows are laid from the interface outwards so both sides meet it at half a
-                    // spacing.
+                    // Layers are laid from the interface outwards so both sides meet it at half
+                    // a spacing, and the stacking phase counts from the interface.
                     let x = if forward {
                         x0 + (i as f64 + 0.5) * ax
                     } else {
                         x1 - (i as f64 + 0.5) * ax
                     };
-                    for_each_transverse(&trans, |yz| {
+                    layer.for_each(i, lo_t, |yz| {
+                        let mut p = [x, yz[0], yz[1]];
+                        if *perturbation > 0.0 {
+                            let amp = perturbation * layer.min_step(ax);
+                            for c in p.iter_mut().take(d) {
+                                *c += amp * (2.0 * rng.random::<f64>() - 1.0);
+                            }
+                        }
                         seeds.push(Seed {
-                            x: [x, yz[0], yz[1]],
+                            x: p,
                             nu,
                             state: *state,
                         })
@@ -160,21 +163,109 @@ pub(crate) fn generate(
     Ok((seeds, spacing))
 }
 
-fn for_each_transverse(trans: &[(f64, f64, usize)], mut f: impl FnMut([f64; 2])) {
-    match trans.len() {
-        0 => f([0.0, 0.0]),
-        1 => {
-            for j in 0..trans[0].2 {
-                f([trans[0].0 + (j as f64 + 0.5) * trans[0].1, 0.0]);
+/// One layer (normal to x) of a Riemann generator's lattice, fitted to the periodic transverse
+/// box: `counts[k]` points at spacing `step[k]` along transverse axis k, `area` the transverse
+/// area per particle (its product with the x spacing is the particle volume).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TransverseLayer {
+    lattice: RiemannLattice,
+    dims: usize,
+    counts: [usize; 2],
+    step: [f64; 2],
+    pub(crate) area: f64,
+}
+
+impl TransverseLayer {
+    /// The layer for particle volume `vol` in dimension `d`, with box widths `width(k)` for the
+    /// transverse axes k = 1, 2. The counts are whole, so the layer tiles the periodic box.
+    pub(crate) fn fit(
+        d: usize,
+        vol: f64,
+        lattice: RiemannLattice,
+        width: impl Fn(usize) -> f64,
+    ) -> Self {
+        let dims = d - 1;
+        let mut counts = [1, 1];
+        let mut step = [1.0, 1.0];
+        // Nominal lattice constant a of the particle volume, and the ideal transverse spacings
+        // in units of a: cubic a^D = V; triangular (2D) a^2 sqrt(3)/2 = V with layers a apart
+        // along the layer; fcc (3D) a^3 / sqrt(2) = V with triangular layers whose rows are
+        // a sqrt(3)/2 apart (an even number of rows, since every other row is offset).
+        let (a, rel, even) = match (lattice, d) {
+            (RiemannLattice::ClosePacked, 2) => {
+                ((vol * 2.0 / 3f64.sqrt()).sqrt(), [1.0, 1.0], [false, false])
             }
+            (RiemannLattice::ClosePacked, 3) => (
+                (vol * 2f64.sqrt()).cbrt(),
+                [1.0, 0.5 * 3f64.sqrt()],
+                [false, true],
+            ),
+            _ => (vol.powf(1.0 / d as f64), [1.0, 1.0], [false, false]),
+        };
+        for k in 0..dims {
+            let len = width(k + 1);
+            let ideal = len / (a * rel[k]);
+            counts[k] = if even[k] {
+                (2.0 * (0.5 * ideal).round()).max(2.0) as usize
+            } else {
+                ideal.round().max(1.0) as usize
+            };
+            step[k] = len / counts[k] as f64;
         }
-        _ => {
-            for j in 0..trans[0].2 {
-                for k in 0..trans[1].2 {
-                    f([
-                        trans[0].0 + (j as f64 + 0.5) * trans[0].1,
-                        trans[1].0 + (k as f64 + 0.5) * trans[1].1,
-                    ]);
+        let area = step[..dims].iter().product();
+        Self {
+            lattice,
+            dims,
+            counts,
+            step,
+            area,
+        }
+    }
+
+    /// The smallest spacing of the lattice with x spacing `ax`.
+    fn min_step(&self, ax: f64) -> f64 {
+        self.step[..self.dims].iter().fold(ax, |m, &s| m.min(s))
+    }
+
+    /// Calls `f` with the transverse coordinates of every point of layer `layer` (counted from
+    /// the interface), `lo` the box's lower transverse corner.
+    fn for_each(&self, layer: usize, lo: [Option<f64>; 2], mut f: impl FnMut([f64; 2])) {
+        let lo = [lo[0].unwrap_or(0.0), lo[1].unwrap_or(0.0)];
+        // `c` is measured from the lower corner; points shifted past the far side wrap round.
+        let wrap = |k: usize, c: f64| {
+            let len = self.step[k] * self.counts[k] as f64;
+            lo[k] + (c - len * (c / len).floor())
+        };
+        // Offsets of this layer in units of the steps: triangular layers alternate by half a
+        // spacing; fcc layers follow A, B, C with B = (1/2, 1/3) of a row step.
+        let shift = match (self.lattice, self.dims) {
+            (RiemannLattice::ClosePacked, 1) => [0.5 * (layer % 2) as f64, 0.0],
+            (RiemannLattice::ClosePacked, 2) => {
+                let p = (layer % 3) as f64;
+                [0.5 * p, p / 3.0]
+            }
+            _ => [0.0, 0.0],
+        };
+        match self.dims {
+            0 => f([0.0, 0.0]),
+            1 => {
+                for j in 0..self.counts[0] {
+                    f([wrap(0, (j as f64 + 0.5 + shift[0]) * self.step[0]), 0.0]);
+                }
+            }
+            _ => {
+                for k in 0..self.counts[1] {
+                    // In a triangular fcc layer every other row is offset by half a spacing.
+                    let row = match self.lattice {
+                        RiemannLattice::ClosePacked => 0.5 * (k % 2) as f64,
+                        RiemannLattice::Cubic => 0.0,
+                    };
+                    for j in 0..self.counts[0] {
+                        f([
+                            wrap(0, (j as f64 + 0.5 + row + shift[0]) * self.step[0]),
+                            wrap(1, (k as f64 + 0.5 + shift[1]) * self.step[1]),
+                        ]);
+                    }
                 }
             }
         }

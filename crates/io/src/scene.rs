@@ -230,6 +230,17 @@ pub enum ParticlesSpec {
         left: FluidState,
         /// Right state.
         right: FluidState,
+        /// Arrangement of each side's particles in 2D and 3D: `cubic` (default) or
+        /// `close_packed` (triangular layers in 2D, fcc layers stacked along x in 3D). A cubic
+        /// lattice compressed along x stacks every layer onto the same transverse points, so a
+        /// shocked shell is sampled transversally at the uncompressed spacing; close-packed
+        /// layers interleave (two or three sub-lattices in projection).
+        #[serde(default)]
+        lattice: RiemannLattice,
+        /// Random displacement of every particle along every axis, in units of its side's
+        /// smallest lattice spacing, in [0, 0.5) (0 = none; seeded by `seed`).
+        #[serde(default)]
+        perturbation: f64,
     },
     /// A uniform state on a lattice filling the domain.
     Uniform {
@@ -306,6 +317,18 @@ pub enum Lattice {
     Cubic,
     /// Hexagonal close-packed rows (every other row offset by half a spacing).
     Hexagonal,
+}
+
+/// Lattice of the Riemann generator (the rows along x are laid from the interface outwards).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum RiemannLattice {
+    /// Rows of a rectangular lattice fitted to the transverse box.
+    #[default]
+    Cubic,
+    /// Close-packed layers normal to x: a triangular lattice in 2D (every other layer offset
+    /// by half a transverse spacing), fcc in 3D (triangular layers in ABC stacking).
+    ClosePacked,
 }
 
 /// One explicit geodesic particle.
@@ -679,6 +702,8 @@ impl Scene {
                 count_left,
                 left,
                 right,
+                perturbation,
+                ..
             } => {
                 if dust {
                     return Err(bad(
@@ -717,6 +742,13 @@ impl Scene {
                 }
                 state("particles.left", left)?;
                 state("particles.right", right)?;
+                if !(perturbation.is_finite() && (0.0..0.5).contains(perturbation)) {
+                    return Err(bad(
+                        "particles.perturbation",
+                        perturbation.to_string(),
+                        "must be in [0, 0.5)",
+                    ));
+                }
             }
             ParticlesSpec::Uniform {
                 spacing,

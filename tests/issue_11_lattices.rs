@@ -1,0 +1,176 @@
+//! Issue 11: close-packed lattices for the Riemann generator. A cubic lattice compressed along
+//! x stacks every layer onto the same transverse points (a shocked shell is then sampled
+//! transversally at the uncompressed spacing); close-packed layers interleave. These tests
+//! check the generated geometry and the starting densities, not the evolution.
+
+use grsph::io::{Scene, Snapshot};
+use grsph::run::{RunOptions, run};
+
+fn first_snapshot(text: &str, name: &str) -> Snapshot {
+    let dir = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
+    let scene = Scene::from_toml(text, name).unwrap();
+    let summary = run(
+        &scene,
+        &RunOptions {
+            out_dir: dir,
+            scene_text: text.to_owned(),
+            max_steps: Some(0),
+            overwrite: true,
+            ..RunOptions::default()
+        },
+    )
+    .unwrap();
+    Snapshot::read(&summary.snapshots[0]).unwrap()
+}
+
+/// A Riemann tube x in [-0.2, 1.2] with interface 0.5 and a periodic cross-section of side `w`.
+fn tube(dim: usize, lattice: &str, w: f64) -> String {
+    let (lo, hi, per) = if dim == 2 {
+        ("-0.2, 0.0".to_owned(), format!("1.2, {w}"), "false, true")
+    } else {
+        (
+            "-0.2, 0.0, 0.0".to_owned(),
+            format!("1.2, {w}, {w}"),
+            "false, true, true",
+        )
+    };
+    format!(
+        r#"name = "tube"
+dimension = {dim}
+end_time = 0.1
+[spacetime]
+kind = "minkowski"
+[domain]
+lo = [{lo}]
+hi = [{hi}]
+periodic = [{per}]
+[eos]
+kind = "ideal_gas"
+gamma = 1.6666666666666667
+[kernel]
+kind = "M4"
+[particles]
+kind = "riemann"
+interface = 0.5
+count_left = 40
+lattice = "{lattice}"
+left = {{ n = 10.0, p = 13.333333333333334 }}
+right = {{ n = 1.0, p = 1e-6 }}
+"#
+    )
+}
+
+/// The distinct transverse positions (rounded to 1e-9) of the particles in an x-slab.
+fn transverse_points(s: &Snapshot, dim: usize, x0: f64, x1: f64) -> Vec<(i64, i64)> {
+    let mut pts: Vec<(i64, i64)> =
+        s.x.iter()
+            .filter(|x| x[0] > x0 && x[0] < x1)
+            .map(|x| {
+                let z = if dim == 3 { x[2] } else { 0.0 };
+                ((x[1] * 1e9).round() as i64, (z * 1e9).round() as i64)
+            })
+            .collect();
+    pts.sort_unstable();
+    pts.dedup();
+    pts
+}
+
+/// Particles of the layer nearest the interface on the left.
+fn interface_layer(s: &Snapshot) -> usize {
+    let x_last =
+        s.x.iter()
+            .map(|x| x[0])
+            .filter(|&x| x < 0.5)
+            .fold(f64::MIN, f64::max);
+    s.x.iter().filter(|x| x[0] == x_last).count()
+}
+
+#[test]
+fn close_packed_layers_interleave_and_cubic_layers_stack() {
+    for dim in [2usize, 3] {
+        for (lattice, phases) in [("cubic", 1), ("close_packed", dim)] {
+            let s = first_snapshot(&tube(dim, lattice, 0.4), &format!("{lattice}{dim}"));
+            // A left-interior slab about ten layers thick: a cubic lattice projects onto one
+            // layer's points, triangular (2D) layers onto two sub-lattices, fcc onto three.
+            let slab = transverse_points(&s, dim, 0.2, 0.45).len();
+            assert_eq!(
+                slab,
+                phases * interface_layer(&s),
+                "{dim}D {lattice}: distinct transverse points in the slab"
+            );
+        }
+    }
+}
+
+#[test]
+fn close_packed_neighbours_are_equidistant_across_the_periodic_seam() {
+    for dim in [2usize, 3] {
+        let w = 0.4;
+        let s = first_snapshot(&tube(dim, "close_packed", w), &format!("nn{dim}"));
+        // Lattice constant of the left state: a^2 sqrt(3)/2 = a_x^2 (2D), a^3 / sqrt(2) = a_x^3
+        // (3D), where a_x = 0.7 / 40 is the scene's equal-volume spacing.
+        let ax = 0.7 / 40.0;
+        let a = if dim == 2 {
+            (ax * ax * 2.0 / 3f64.sqrt()).sqrt()
+        } else {
+            (ax.powi(3) * 2f64.sqrt()).cbrt()
+        };
+        let pts: Vec<[f64; 3]> =
+            s.x.iter()
+                .copied()
+                .filter(|x| x[0] > 0.1 && x[0] < 0.45)
+                .collect();
+        let inner: Vec<usize> = (0..pts.len())
+            .filter(|&i| pts[i][0] > 0.15 && pts[i][0] < 0.4)
+            .collect();
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for &i in &inner {
+            let mut best = f64::INFINITY;
+            for (j, q) in pts.iter().enumerate() {
+                if j == i {
+                    continue;
+                }
+                let mut r2 = (pts[i][0] - q[0]).powi(2);
+                for k in 1..dim {
+                    let d = (pts[i][k] - q[k]).abs();
+                    r2 += d.min(w - d).powi(2);
+                }
+                best = best.min(r2);
+            }
+            lo = lo.min(best.sqrt());
+            hi = hi.max(best.sqrt());
+        }
+        // Fitting whole cells into w = 0.4 (about 20 cells) changes a transverse spacing by at
+        // most half a cell over the width (< 5%), and the layer spacing takes up the area
+        // change (< 10%): every particle's nearest neighbour lies within 10% of a, including
+        // across the periodic seam, where a mis-fitted lattice would put pairs too close.
+        assert!(
+            lo > 0.9 * a && hi < 1.1 * a,
+            "{dim}D: nearest-neighbour distances in [{lo}, {hi}], lattice constant {a}"
+        );
+    }
+}
+
+#[test]
+fn close_packed_sides_start_at_their_scene_densities() {
+    for dim in [2usize, 3] {
+        let s = first_snapshot(&tube(dim, "close_packed", 0.4), &format!("rho{dim}"));
+        let (mut dl, mut dr) = (0.0f64, 0.0f64);
+        for a in 0..s.len() {
+            let x = s.x[a][0];
+            // Interiors: more than a kernel support (2h of the right state, about 0.1) from
+            // the interface and the open ends.
+            if x > 0.0 && x < 0.3 {
+                dl = dl.max((s.n[a] / 10.0 - 1.0).abs());
+            } else if x > 0.7 && x < 1.0 {
+                dr = dr.max((s.n[a] - 1.0).abs());
+            }
+        }
+        // The calibration of the baryon numbers (the median particle's kernel sum) makes the
+        // left interior exact to round-off; the right lattice's kernel-sum bias differs from
+        // the left's only through the whole-cell fitting of its aspect ratio, and is itself
+        // about 0.2% for M4 at eta = 1.2, so the right interior is within that.
+        assert!(dl < 1e-12, "{dim}D: left interior n off by {dl:e}");
+        assert!(dr < 2e-3, "{dim}D: right interior n off by {dr:e}");
+    }
+}
