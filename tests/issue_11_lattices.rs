@@ -174,3 +174,35 @@ fn close_packed_sides_start_at_their_scene_densities() {
         assert!(dr < 2e-3, "{dim}D: right interior n off by {dr:e}");
     }
 }
+
+#[test]
+fn bad_riemann_lattice_options_are_refused_with_their_key() {
+    let base = tube(3, "close_packed", 0.4);
+    for (from, to, key) in [
+        (
+            "lattice = \"close_packed\"",
+            "lattice = \"close_packed\"\nperturbation = 0.5",
+            "particles.perturbation",
+        ),
+        (
+            "lattice = \"close_packed\"",
+            "lattice = \"close_packed\"\nperturbation = -0.1",
+            "particles.perturbation",
+        ),
+        // serde reports an unknown variant inside the internally tagged table by the table's
+        // line, the value and the choices (not the key).
+        (
+            "lattice = \"close_packed\"",
+            "lattice = \"glass\"",
+            "`glass`, expected `cubic` or `close_packed`",
+        ),
+    ] {
+        let text = base.replace(from, to);
+        let err = Scene::from_toml(&text, "bad.toml").unwrap_err().to_string();
+        assert!(err.contains(key), "{to}: error {err:?} does not name {key}");
+        assert!(
+            err.contains("bad.toml"),
+            "{to}: error {err:?} does not name the file"
+        );
+    }
+}

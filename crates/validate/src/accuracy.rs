@@ -175,6 +175,9 @@ fn wall_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
         kernel: "M4",
         width_cells: 8.0,
         accel: 0.3,
+        lattice: "cubic",
+        perturbation: 0.0,
+        alpha_u: None,
     };
     Problem {
         key: "wall_3d",

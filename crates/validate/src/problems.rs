@@ -116,6 +116,12 @@ pub(crate) struct RiemannCase {
     pub(crate) width_cells: f64,
     /// Acceleration-criterion coefficient of the time step (0: Courant condition only).
     pub(crate) accel: f64,
+    /// Scene lattice of the Riemann generator (`cubic`, `close_packed`; 2D/3D only).
+    pub(crate) lattice: &'static str,
+    /// Random displacement in units of the smallest lattice spacing (0: none).
+    pub(crate) perturbation: f64,
+    /// Conductivity coefficient `effects.alpha_u` (the scene default when `None`).
+    pub(crate) alpha_u: Option<f64>,
 }
 
 struct RiemannRun {
@@ -204,9 +210,11 @@ interface = {x0}
 count_left = {count_left}
 left = {l}
 right = {r}
+lattice = "{lattice}"
+perturbation = {perturbation}
 
 [effects]
-switch = {switch}
+switch = {switch}{alpha_u}
 
 [integrator]
 kind = "{integrator}"
@@ -218,6 +226,9 @@ max_dt = 0.01
 every = {t}
 "#,
         accel = f(c.accel),
+        lattice = c.lattice,
+        perturbation = f(c.perturbation),
+        alpha_u = c.alpha_u.map(|a| format!("\nalpha_u = {}", f(a))).unwrap_or_default(),
         key = c.key,
         dim = c.dim,
         t = f(c.t_end),
@@ -465,9 +476,20 @@ pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
         interface: 0.5,
         // The open left end at -0.2 disturbs x < 0.09 by t = 0.4 (sound speed 0.63 of the left state).
         window: (0.1, 1.0),
-        kernel: "M4",
+        kernel: if dim == 1 { "M4" } else { "M6" },
         width_cells: 10.0,
         accel: 0.3,
+        // A cubic lattice expanded or compressed along x keeps its layers flat and stacked:
+        // the rarefaction's layers outrun their kernels and stall (the plateau 20-60% too
+        // dense) and a shocked shell is sampled at the uncompressed transverse spacing
+        // (docs/multid-shocks.md). Close-packed layers, perturbed, avoid both.
+        lattice: if dim == 1 { "cubic" } else { "close_packed" },
+        perturbation: if dim == 1 { 0.0 } else { 0.2 },
+        // In 3D the right state's kernel (its spacing is 2.15 times the left's) is wider than
+        // the shocked shell; full conductivity spreads heat a kernel ahead of the shock. 0.1 (as
+        // Phantom's GR runs) gave L1(n) 0.270 against 0.318 at 42k; below about 0.03 the first
+        // step fails (docs/multid-shocks.md).
+        alpha_u: if dim == 1 { None } else { Some(0.1) },
     }
 }
 
@@ -497,11 +519,10 @@ fn mm1_1d(ctx: &Ctx) -> Result<Section, String> {
 
 fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
     let c = mm1_case(3);
-    // With the cross-section fixed at 10 x 10 right-state cells (22 x 22 left-state cells),
-    // the particle number is proportional to count_left: 42, 83 and 166 give about 22,000,
-    // 44,000 (Phantom's smaller run) and 88,000 (its larger one). The box must be wider than
-    // two kernel radii of the particles at the open x-ends, whose h grows by ~1.85 there: a
-    // 7-cell box stopped with "h would exceed half the periodic box".
+    // With the cross-section fixed at 10 x 10 right-state spacings, the particle number is
+    // proportional to count_left: 42, 83 and 166 give about 21,000, 42,000 and 85,000
+    // (Phantom's runs in issue 11 had 44,000 and 88,000). The box must be wider than two
+    // kernel radii of the particles at the open x-ends, whose h grows by ~1.85 there.
     let (runs, sol) = riemann_runs(ctx, &c, &[42, 83, 166])?;
     let o = orders(&runs);
     let mut sec = Section {
@@ -511,11 +532,15 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
     let _ = writeln!(
         sec.body,
         "As the 1D problem, in a tube x in [-0.2, 1.2] with a periodic square cross-section 10 \
-         right-state lattice spacings wide (cubic lattices, equal baryon number per particle), M4 \
-         kernel with eta = 1.2 (about 58 neighbours; Phantom's runs used its quintic kernel with \
-         113, about twice the work per particle). L1 over x in [0.1, 1]. Exact shell density {:.4}.\n\n{}\nOrders (per linear resolution along x): n {:.2}, v {:.2}, P {:.2}.\n\nPhantom's GR mode on this kind \
-         of machine (issue 5): about 44,000 particles: L1 n 0.18, v 0.022, P 0.12, shell 3.9; \
-         about 88,000: 0.11, 0.012, 0.063, shell 4.6.\n",
+         right-state spacings wide: close-packed (fcc) lattices with layers normal to x, each \
+         particle displaced at random by up to 0.2 of its side's smallest spacing, equal baryon \
+         number per particle; M6 kernel with eta = 1.0 (about 113 neighbours, as Phantom's runs); \
+         conductivity alpha_u = 0.1 (Phantom's value; the scene default is 1). \
+         L1 over x in [0.1, 1], volume-weighted. Exact shell density {:.4}.\n\n{}\nOrders (per \
+         linear resolution along x): n {:.2}, v {:.2}, P {:.2}.\n\nPhantom's GR mode on this kind \
+         of machine (issue 11; constant alpha = 1, close-packed lattices, fixed end layers; the same \
+         volume-weighted L1 over |x - x0| < 0.4 at t = 0.4): about 44,000 particles: L1 n 0.206, \
+         v 0.029, P 0.109, shell peak 4.45. The targets are two thirds of these.\n",
         sol.rho_right_star,
         riemann_table(&runs, false),
         o[0],
@@ -528,40 +553,37 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
             .ok_or("no runs".to_owned())
     };
     let (r44, r88) = (at(44_000)?, at(88_000)?);
-    for (r, lim, label) in [
-        (r44, [0.18, 0.022, 0.12, 3.9], "44k"),
-        (r88, [0.11, 0.012, 0.063, 4.6], "88k"),
-    ] {
-        let why = format!("beat Phantom's GR mode at equal particle number ({label})");
+    let why = "two thirds of Phantom's GR mode at about equal particle number (issue 11)";
+    for (k, lim, name) in [(0, 0.14, "L1(n)"), (1, 0.019, "L1(v)"), (2, 0.073, "L1(P)")] {
         sec.checks.push(Check::new(
-            &format!("L1(n), {} particles", r.out.summary.particles),
-            r.l1[0],
+            &format!("{name}, {} particles", r44.out.summary.particles),
+            r44.l1[k],
             Cmp::AtMost,
-            lim[0],
-            &why,
-        ));
-        sec.checks.push(Check::new(
-            &format!("L1(v), {} particles", r.out.summary.particles),
-            r.l1[1],
-            Cmp::AtMost,
-            lim[1],
-            &why,
-        ));
-        sec.checks.push(Check::new(
-            &format!("L1(P), {} particles", r.out.summary.particles),
-            r.l1[2],
-            Cmp::AtMost,
-            lim[2],
-            &why,
-        ));
-        sec.checks.push(Check::new(
-            &format!("shell peak n, {} particles", r.out.summary.particles),
-            r.shell_peak,
-            Cmp::AtLeast,
-            lim[3],
-            &why,
+            lim,
+            why,
         ));
     }
+    sec.checks.push(Check::new(
+        &format!("shell peak n, {} particles", r44.out.summary.particles),
+        r44.shell_peak,
+        Cmp::AtLeast,
+        4.5,
+        "Phantom's GR mode reaches 4.45 of the exact 5.07 at 44k (issue 11)",
+    ));
+    sec.checks.push(Check::new(
+        &format!("L1(n), {} particles", r88.out.summary.particles),
+        r88.l1[0],
+        Cmp::AtMost,
+        0.085,
+        "issue 11's target at about 88k (Phantom's GR mode: 0.11 there)",
+    ));
+    sec.checks.push(Check::new(
+        "order of L1(n)",
+        o[0],
+        Cmp::AtLeast,
+        0.8,
+        "issue 11's target: close to the first order of a shock-dominated error",
+    ));
     sec.plots.push(riemann_plot(ctx, &c, r88, &sol, false)?);
     Ok(sec)
 }
@@ -586,6 +608,9 @@ pub(crate) fn mm2_case() -> RiemannCase {
         // step is set by the shell either way: a first run with accel = 0.3 took the same
         // ~5e-6 steps, because the shell's h is 37 times smaller than outside.
         accel: 0.0,
+        lattice: "cubic",
+        perturbation: 0.0,
+        alpha_u: None,
     }
 }
 
@@ -638,6 +663,9 @@ fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         kernel: "M4",
         width_cells: 7.0,
         accel: 0.3,
+        lattice: "cubic",
+        perturbation: 0.0,
+        alpha_u: None,
     };
     // The shell behind the shock is resolved only from about 2000 particles on (the peak
     // density reaches 4.1 of the exact 4.16 there), so the sweep goes to 4000.
