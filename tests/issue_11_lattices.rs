@@ -3,25 +3,10 @@
 //! transversally at the uncompressed spacing); close-packed layers interleave. These tests
 //! check the generated geometry and the starting densities, not the evolution.
 
-use grsph::io::{Scene, Snapshot};
-use grsph::run::{RunOptions, run};
+mod common;
 
-fn first_snapshot(text: &str, name: &str) -> Snapshot {
-    let dir = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
-    let scene = Scene::from_toml(text, name).unwrap();
-    let summary = run(
-        &scene,
-        &RunOptions {
-            out_dir: dir,
-            scene_text: text.to_owned(),
-            max_steps: Some(0),
-            overwrite: true,
-            ..RunOptions::default()
-        },
-    )
-    .unwrap();
-    Snapshot::read(&summary.snapshots[0]).unwrap()
-}
+use common::first_snapshot;
+use grsph::io::{Scene, Snapshot};
 
 /// A Riemann tube x in [-0.2, 1.2] with interface 0.5 and a periodic cross-section of side `w`.
 fn tube(dim: usize, lattice: &str, w: f64) -> String {
@@ -82,7 +67,8 @@ fn interface_layer(s: &Snapshot) -> usize {
             .map(|x| x[0])
             .filter(|&x| x < 0.5)
             .fold(f64::MIN, f64::max);
-    s.x.iter().filter(|x| x[0] == x_last).count()
+    // A layer's particles share one x (laid by the generator from the same value).
+    s.x.iter().filter(|x| (x[0] - x_last).abs() < 1e-12).count()
 }
 
 #[test]

@@ -4,25 +4,9 @@
 //! each particle nu = N V with N = sqrt(gamma) W n (Rosswog 2010, eq. 11), and scale all nu by
 //! the lattice's kernel-sum bias so that uniform states start at the scene's n.
 
-use grsph::io::{Scene, Snapshot};
-use grsph::run::{RunOptions, run};
+mod common;
 
-fn first_snapshot(text: &str, name: &str) -> Snapshot {
-    let dir = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
-    let scene = Scene::from_toml(text, name).unwrap();
-    let summary = run(
-        &scene,
-        &RunOptions {
-            out_dir: dir,
-            scene_text: text.to_owned(),
-            max_steps: Some(0),
-            overwrite: true,
-            ..RunOptions::default()
-        },
-    )
-    .unwrap();
-    Snapshot::read(&summary.snapshots[0]).unwrap()
-}
+use common::first_snapshot;
 
 #[test]
 fn a_moving_uniform_state_starts_at_its_rest_density() {

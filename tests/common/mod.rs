@@ -102,3 +102,21 @@ pub(crate) fn build<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D:
     }
     (sys, st)
 }
+
+/// Runs `text` (scene file name `name`) for zero steps and returns its first snapshot.
+pub(crate) fn first_snapshot(text: &str, name: &str) -> grsph::io::Snapshot {
+    let dir = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
+    let scene = grsph::io::Scene::from_toml(text, name).unwrap();
+    let summary = grsph::run::run(
+        &scene,
+        &grsph::run::RunOptions {
+            out_dir: dir,
+            scene_text: text.to_owned(),
+            max_steps: Some(0),
+            overwrite: true,
+            ..grsph::run::RunOptions::default()
+        },
+    )
+    .unwrap();
+    grsph::io::Snapshot::read(&summary.snapshots[0]).unwrap()
+}

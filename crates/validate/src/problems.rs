@@ -228,7 +228,10 @@ every = {t}
         accel = f(c.accel),
         lattice = c.lattice,
         perturbation = f(c.perturbation),
-        alpha_u = c.alpha_u.map(|a| format!("\nalpha_u = {}", f(a))).unwrap_or_default(),
+        alpha_u = c
+            .alpha_u
+            .map(|a| format!("\nalpha_u = {}", f(a)))
+            .unwrap_or_default(),
         key = c.key,
         dim = c.dim,
         t = f(c.t_end),
@@ -475,7 +478,9 @@ pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
         hi: 1.2,
         interface: 0.5,
         // The open left end at -0.2 disturbs x < 0.09 by t = 0.4 (sound speed 0.63 of the left state).
-        window: (0.1, 1.0),
+        // In 3D the window is |x - x0| < 0.4, the one of the Phantom figures the targets derive
+        // from (issue 11); the undisturbed 0.9 < x < 1 would dilute L1 by adding volume.
+        window: if dim == 1 { (0.1, 1.0) } else { (0.1, 0.9) },
         kernel: if dim == 1 { "M4" } else { "M6" },
         width_cells: 10.0,
         accel: 0.3,
@@ -536,7 +541,7 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
          particle displaced at random by up to 0.2 of its side's smallest spacing, equal baryon \
          number per particle; M6 kernel with eta = 1.0 (about 113 neighbours, as Phantom's runs); \
          conductivity alpha_u = 0.1 (Phantom's value; the scene default is 1). \
-         L1 over x in [0.1, 1], volume-weighted. Exact shell density {:.4}.\n\n{}\nOrders (per \
+         L1 over x in [0.1, 0.9] (|x - x0| < 0.4), volume-weighted. Exact shell density {:.4}.\n\n{}\nOrders (per \
          linear resolution along x): n {:.2}, v {:.2}, P {:.2}.\n\nPhantom's GR mode on this kind \
          of machine (issue 11; constant alpha = 1, close-packed lattices, fixed end layers; the same \
          volume-weighted L1 over |x - x0| < 0.4 at t = 0.4): about 44,000 particles: L1 n 0.206, \
