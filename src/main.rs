@@ -121,6 +121,13 @@ fn main() -> ExitCode {
                             .map_or(String::new(), |f| f.to_string_lossy().into_owned()),
                         out_dir.display()
                     );
+                    if s.retried_steps > 0 {
+                        eprintln!(
+                            "grsph: {} step(s) failed at their Courant step and were repeated with \
+                             halved dt (listed above; the steps taken are in diagnostics.csv)",
+                            s.retried_steps
+                        );
+                    }
                     if s.interrupted {
                         eprintln!(
                             "grsph: interrupted; continue with particles.kind = \"from_snapshot\" on the checkpoint"

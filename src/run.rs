@@ -61,7 +61,25 @@ pub struct RunSummary {
     pub interrupted: bool,
     /// Particle count.
     pub particles: usize,
+    /// Steps that failed at the chosen time step and were repeated from their start with
+    /// halved steps (see [`MAX_STEP_HALVINGS`]).
+    pub retried_steps: u64,
 }
+
+/// How often one step may be repeated with a halved time step after a con2prim or density
+/// failure before the run stops: 10 halvings reach dt / 1024.
+///
+/// An explicit stage can take a state out of the physical region that the exact flow never
+/// leaves. The canonical case: a cold particle at rest next to a hot one is kicked in the
+/// first forward-Euler stage; its momentum grows by dt F while its energy (eq. 39, whose work
+/// term carries the particle's own velocity, still zero) does not, so its kinetic energy,
+/// O(dt^2), must come out of an internal energy that is too small. Halving dt shrinks that
+/// demand by four while the heating from dissipation shrinks by two. Every retry is reported.
+pub const MAX_STEP_HALVINGS: u32 = 10;
+
+/// Repeated steps listed one by one on stderr.
+const LISTED_RETRIES: u64 = 10;
+const LISTED_RETRIES_PLUS_ONE: u64 = LISTED_RETRIES + 1;
 
 /// The passes a scene calls for, resolved from the scene alone (what `run` will execute; the
 /// runner's summary reports the same set from the compiled types, and a test checks they
@@ -914,6 +932,8 @@ where
     let mut snapshots = Vec::new();
     let mut rates = State::zeros(st.len());
     let mut ws = Workspace::new(st);
+    let mut backup = st.clone();
+    let mut retried_steps = 0;
     let wall = Instant::now();
     let bar = progress_bar(opts.progress, t_start, t_end);
     let checkpoint = out.join("checkpoint.h5");
@@ -964,22 +984,72 @@ where
             interrupted = !done;
             break;
         }
-        let dt = dt_of(sys, &rates).min(t_end - t).min(next_out - t);
-        let mut row = diagnostics_row(st, &nu, t, dt, wall.elapsed().as_secs_f64());
+        let dt_chosen = dt_of(sys, &rates).min(t_end - t).min(next_out - t);
+        let mut row = diagnostics_row(st, &nu, t, dt_chosen, wall.elapsed().as_secs_f64());
         (row.w_min, row.w_max, row.con2prim_iterations) = stats(sys, t, st);
+        // The step is repeated from this state if it fails (the integrators' stages may have
+        // overwritten `st`).
+        backup.clone_from(st);
+        let mut dt = dt_chosen;
+        let mut halvings = 0;
+        let mut first_error = None;
+        loop {
+            match step(sys, t, dt, st, &mut ws, &rates) {
+                Ok(()) => break,
+                Err(e) if halvings < MAX_STEP_HALVINGS && retryable(&e) => {
+                    first_error.get_or_insert_with(|| e.to_string());
+                    st.clone_from(&backup);
+                    dt *= 0.5;
+                    halvings += 1;
+                }
+                Err(e) => {
+                    let message = match &first_error {
+                        Some(first) => format!(
+                            "{e} (the step failed at dt = {dt_chosen:e} with: {first}; repeated \
+                             with dt halved {halvings} times)"
+                        ),
+                        None => e.to_string(),
+                    };
+                    return Err(RunError::Physics {
+                        t,
+                        step: step_no,
+                        message,
+                    });
+                }
+            }
+        }
+        if let Some(first) = first_error {
+            retried_steps += 1;
+            // The first few are listed in full; the summary counts them all.
+            let line = match retried_steps {
+                ..=LISTED_RETRIES => Some(format!(
+                    "grsph: step {step_no} at t = {t:e} failed at dt = {dt_chosen:e} ({first}); \
+                     repeated with dt = {dt:e}"
+                )),
+                LISTED_RETRIES_PLUS_ONE => Some(
+                    "grsph: more steps are being repeated with halved dt (not listed; counted in \
+                     the summary, dt in diagnostics.csv)"
+                        .to_owned(),
+                ),
+                _ => None,
+            };
+            if let Some(line) = line {
+                match &bar {
+                    Some(b) => b.suspend(|| eprintln!("{line}")),
+                    None => eprintln!("{line}"),
+                }
+            }
+        }
+        row.dt = dt;
         diag.row(&row)
             .map_err(|e| RunError::Output(format!("{}: {e}", diag_path.display())))?;
-        step(sys, t, dt, st, &mut ws, &rates).map_err(|e| RunError::Physics {
-            t,
-            step: step_no,
-            message: e.to_string(),
-        })?;
         t += dt;
         step_no += 1;
         // Boundaries that add or remove particles act between steps.
         if boundary(sys, t, step_no, st, &mut ids, &mut nu)? {
             rates = State::zeros(st.len());
             ws = Workspace::new(st);
+            backup = st.clone();
         }
         if let Some(b) = &bar {
             let rate = (step_no - step_start) as f64 / wall.elapsed().as_secs_f64().max(1e-9);
@@ -998,7 +1068,21 @@ where
         checkpoint,
         interrupted,
         particles: st.len(),
+        retried_steps,
     })
+}
+
+/// Failures that a smaller time step can cure: a state out of con2prim's physical region or a
+/// density iteration that does not converge, as produced by a too-long explicit stage, and an
+/// implicit stage that does not converge. A particle leaving the spacetime's valid region is
+/// not retried: it is reported at once.
+fn retryable(e: &StepError<grsph_sph_gr::SphError>) -> bool {
+    use grsph_sph_gr::SphError;
+    match e {
+        StepError::Rhs(SphError::Con2Prim { .. } | SphError::Density { .. }) => true,
+        StepError::Rhs(_) => false,
+        StepError::NotConverged { .. } => true,
+    }
 }
 
 /// Totals over the particles: baryon number, canonical energy (eq. 31), momentum, L_z.
