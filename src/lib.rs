@@ -16,6 +16,7 @@ pub use grsph_neighbors as neighbors;
 pub use grsph_sph_gr as sph;
 
 mod michel;
+pub mod preflight;
 pub mod run;
 pub mod scenes;
 mod setup;

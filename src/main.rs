@@ -76,6 +76,9 @@ fn main() -> ExitCode {
                 Ok(s) => s,
                 Err(e) => return fail(&e),
             };
+            if let Err(e) = grsph::preflight::preflight(&scene, &name) {
+                return fail(&e.to_string());
+            }
             let out_dir = out.unwrap_or_else(|| PathBuf::from(&scene.name));
             let stop = Arc::new(AtomicBool::new(false));
             let flag = stop.clone();
@@ -90,6 +93,20 @@ fn main() -> ExitCode {
                 max_steps: None,
                 overwrite,
             };
+            // More threads than cores only add contention (results do not depend on the
+            // thread count, so the cap changes nothing but speed); it is announced.
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let threads = threads.map(|t| {
+                if t > cores {
+                    eprintln!(
+                        "grsph: warning: --threads {t} is more than the {cores} cores available; \
+                         using {cores}"
+                    );
+                    cores
+                } else {
+                    t
+                }
+            });
             let pool = match rayon::ThreadPoolBuilder::new()
                 .num_threads(threads.unwrap_or(0))
                 .build()
@@ -136,20 +153,25 @@ fn main() -> ExitCode {
                     }
                     ExitCode::SUCCESS
                 }
-                Err(e) => fail(&e.to_string()),
+                Err(e) => fail(&format!("{name}: {e}")),
             }
         }
         Command::Check { scene } => match load(&scene) {
-            Ok((s, _)) => {
-                println!(
-                    "{}: valid ({}, {}D, {})",
-                    scene,
-                    s.spacetime.name(),
-                    s.dimension,
-                    s.description
-                );
-                ExitCode::SUCCESS
-            }
+            Ok((s, _)) => match grsph::preflight::preflight(&s, &scene) {
+                Ok(est) => {
+                    println!(
+                        "{}: valid ({}, {}D, {}); about {:.0} particles, {:.0} MiB",
+                        scene,
+                        s.spacetime.name(),
+                        s.dimension,
+                        s.description,
+                        est.particles,
+                        est.bytes / (1u64 << 20) as f64
+                    );
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&e.to_string()),
+            },
             Err(e) => fail(&e),
         },
         Command::Scenes => {

@@ -108,6 +108,13 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
 }
 
 fn run_on_worker(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    // Refused before anything is allocated (a restart's count is checked once its snapshot
+    // is read).
+    crate::preflight::check_size(
+        &format!("scene {}", scene.name),
+        &crate::preflight::estimate(scene),
+        crate::preflight::available_memory(),
+    )?;
     match scene.spacetime {
         SpacetimeSpec::Minkowski => by_dim_flat::<_, AllKernels>(Minkowski, scene, opts),
         SpacetimeSpec::Flrw { t0, exponent } => {
@@ -143,7 +150,38 @@ fn prepare_out_dir(dir: &Path, overwrite: bool) -> Result<(), RunError> {
             dir.display()
         )));
     }
+    // Half-written files of a killed run are never valid; with --overwrite the previous run's
+    // own outputs go too, so the folder holds this run's files only. Other files are kept.
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| RunError::Output(format!("{}: cannot list: {e}", dir.display())))?;
+    for entry in entries {
+        let entry =
+            entry.map_err(|e| RunError::Output(format!("{}: cannot list: {e}", dir.display())))?;
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let stale = is_run_temporary(name) || overwrite && is_run_output(name);
+        if stale && entry.path().is_file() {
+            std::fs::remove_file(entry.path()).map_err(|e| {
+                RunError::Output(format!("{}: cannot remove: {e}", entry.path().display()))
+            })?;
+        }
+    }
     Ok(())
+}
+
+/// A file the run writes: `snapshot_NNNNN.h5`, `checkpoint.h5`, `diagnostics.csv`.
+fn is_run_output(name: &str) -> bool {
+    name == "checkpoint.h5"
+        || name == "diagnostics.csv"
+        || name
+            .strip_prefix("snapshot_")
+            .and_then(|r| r.strip_suffix(".h5"))
+            .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// A run output's temporary (written first, then renamed onto the output).
+fn is_run_temporary(name: &str) -> bool {
+    name.strip_suffix(".tmp").is_some_and(is_run_output)
 }
 
 /// Flat-space scenes may be 1, 2 or 3 dimensional; black-hole scenes are 3D (checked by
@@ -335,24 +373,7 @@ impl Start {
 
 fn from_snapshot(scene: &Scene, path: &str) -> Result<Start, RunError> {
     let snap = Snapshot::read(Path::new(path)).map_err(|e| RunError::Input(e.to_string()))?;
-    if snap.dimension != scene.dimension as u64 {
-        return Err(RunError::Input(format!(
-            "{path}: snapshot has dimension {} but the scene has {}",
-            snap.dimension, scene.dimension
-        )));
-    }
-    if snap.spacetime != scene.spacetime.name() {
-        return Err(RunError::Input(format!(
-            "{path}: snapshot spacetime {} differs from the scene's {}",
-            snap.spacetime,
-            scene.spacetime.name()
-        )));
-    }
-    if snap.is_empty() {
-        return Err(RunError::Input(format!(
-            "{path}: the snapshot holds no particles"
-        )));
-    }
+    crate::preflight::check_snapshot(scene, path, &snap)?;
     let n = snap.len();
     let mut state = State::zeros(n);
     for a in 0..n {
@@ -433,7 +454,7 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
                 let ev = [t0, x[0], x[1], x[2]];
                 metric
                     .check_event(&ev)
-                    .map_err(|e| RunError::Setup(format!("lattice point {x:?}: {e}")))?;
+                    .map_err(|e| RunError::Setup(format!("particles: lattice point {x:?}: {e}")))?;
                 let (_, w) = eulerian(&metric, &ev, s.v, 0)?;
                 Ok(metric.split(&ev).sqrt_gamma * w)
             };
@@ -698,24 +719,41 @@ fn run_dust<M: Metric>(
         ParticlesSpec::FromSnapshot { path } => from_snapshot(scene, path)?,
         ParticlesSpec::Geodesics { list, orbits } => {
             let mut xs: Vec<([f64; 3], [f64; 3])> = list.iter().map(|g| (g.x, g.u)).collect();
-            for o in orbits {
-                xs.push(orbit_initial(
-                    &scene.spacetime,
-                    &metric,
-                    o.radius,
-                    o.sense,
-                    o.omega_factor,
-                )?);
+            for (i, o) in orbits.iter().enumerate() {
+                xs.push(
+                    orbit_initial(
+                        &scene.spacetime,
+                        &metric,
+                        o.radius,
+                        o.sense,
+                        o.omega_factor,
+                    )
+                    .map_err(|e| RunError::Setup(format!("particles.orbits[{i}]: {e}")))?,
+                );
             }
             let n = xs.len();
             let mut state = State::zeros(n);
             for (a, (x, u)) in xs.iter().enumerate() {
-                check_particle(&metric, &[0.0, x[0], x[1], x[2]], a)?;
+                // Errors name the scene entry the particle comes from.
+                let key = if a < list.len() {
+                    format!("particles.list[{a}]")
+                } else {
+                    format!("particles.orbits[{}]", a - list.len())
+                };
+                let ev = [0.0, x[0], x[1], x[2]];
+                check_particle(&metric, &ev, a)
+                    .map_err(|e| RunError::Setup(format!("{key}: {e}")))?;
                 for k in 0..3 {
                     state.x[k][a] = x[k];
                     state.s_dn[k][a] = u[k];
                 }
-                state.e[a] = dust_energy(&metric, &[0.0, x[0], x[1], x[2]], u);
+                state.e[a] = dust_energy(&metric, &ev, u);
+                if !state.e[a].is_finite() {
+                    return Err(RunError::Setup(format!(
+                        "{key}: u = {u:?} gives no finite energy at x = {x:?} (e = {})",
+                        state.e[a]
+                    )));
+                }
             }
             Start {
                 t: 0.0,
@@ -920,15 +958,11 @@ where
         snap.id = ids.to_vec();
         snap
     };
-    let every = scene.output.every;
     let t_end = scene.end_time;
     let mut t = t_start;
     let mut step_no = step_start;
-    let mut next_out = if every.is_finite() {
-        t_start + ((t - t_start) / every).ceil() * every
-    } else {
-        f64::INFINITY
-    };
+    let mut schedule = OutputSchedule::new(scene_origin(scene), scene.output.every, t_start);
+    let mut next_out = schedule.next();
     let mut snapshots = Vec::new();
     let mut rates = State::zeros(st.len());
     let mut ws = Workspace::new(st);
@@ -955,9 +989,8 @@ where
             step: step_no,
             message: e.to_string(),
         })?;
-        let snapshot_now = t >= next_out * (1.0 - 1e-12)
-            || (done && every.is_finite())
-            || step_no == step_start && step_start == 0;
+        let snapshot_now =
+            t >= next_out * (1.0 - 1e-12) || done || step_no == step_start && step_start == 0;
         // Snapshot data are gathered only on the steps that write them.
         let snap = if snapshot_now || checkpoint_now {
             Some(finish_snapshot(snapshot(sys, st), t, step_no, &ids))
@@ -972,9 +1005,8 @@ where
             snap.write(&path)
                 .map_err(|e| RunError::Output(e.to_string()))?;
             snapshots.push(path);
-            while next_out <= t * (1.0 + 1e-12) {
-                next_out += every;
-            }
+            schedule.pass(t);
+            next_out = schedule.next();
         }
         if let (Some(mut cp), Some((h_guess, p_guess))) = (snap, saved_guesses) {
             cp.h_guess = Some(h_guess);
@@ -1082,6 +1114,62 @@ fn retryable(e: &StepError<grsph_sph_gr::SphError>) -> bool {
         StepError::Rhs(SphError::Con2Prim { .. } | SphError::Density { .. }) => true,
         StepError::Rhs(_) => false,
         StepError::NotConverged { .. } => true,
+    }
+}
+
+/// The time at which a scene's clock starts: FLRW's t0, else 0. Output times are counted from
+/// it, also in a restart, so that a restarted run writes at the same times and takes the same
+/// steps as one that was never interrupted.
+fn scene_origin(scene: &Scene) -> f64 {
+    match scene.spacetime {
+        SpacetimeSpec::Flrw { t0, .. } => t0,
+        _ => 0.0,
+    }
+}
+
+/// Output times origin + k every (k = 0, 1, ...), each computed from k rather than by adding
+/// `every` up, so a restart that starts at any time recomputes the same values bit for bit,
+/// and an `every` below the spacing of floating-point times cannot stall the schedule (it is
+/// also bounded by `Scene::validate`, at most `grsph_io::scene::MAX_SNAPSHOTS` outputs).
+struct OutputSchedule {
+    origin: f64,
+    every: f64,
+    k: u64,
+}
+
+impl OutputSchedule {
+    /// The schedule of a run starting at `t`: at a fresh start (t = origin) the first output
+    /// is t itself; at a restart it is the first output time after `t` (the one at `t`, if
+    /// any, was written by the interrupted run).
+    fn new(origin: f64, every: f64, t: f64) -> Self {
+        let mut s = Self {
+            origin,
+            every,
+            k: 0,
+        };
+        if every.is_finite() && t > origin {
+            // A close first guess, corrected to the exact rule below.
+            s.k = (((t - origin) / every).floor().max(0.0) as u64).saturating_sub(1);
+            s.pass(t);
+        }
+        s
+    }
+
+    /// The next output time (infinite without `every`).
+    fn next(&self) -> f64 {
+        if self.every.is_finite() {
+            self.origin + self.k as f64 * self.every
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Moves past every output time up to `t` (within the relative 1e-12 used to decide that
+    /// a step has reached an output time).
+    fn pass(&mut self, t: f64) {
+        while self.next() <= t * (1.0 + 1e-12) {
+            self.k += 1;
+        }
     }
 }
 

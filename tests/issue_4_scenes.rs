@@ -106,7 +106,9 @@ fn passes_that_are_off_never_run() {
     assert_eq!(s.passes.to_string(), "neighbour_search,pair_loop,grad_h");
 
     // FLRW with dissipation: every pass runs.
-    let text = tube("[spacetime]\nkind = \"flrw\"\nt0 = 1.0\nexponent = 0.5", "");
+    // end_time is absolute: FLRW's clock starts at t0.
+    let text = tube("[spacetime]\nkind = \"flrw\"\nt0 = 1.0\nexponent = 0.5", "")
+        .replace("end_time = 0.05", "end_time = 1.05");
     let scene = Scene::from_toml(&text, "tube").unwrap();
     // The runner counts on the rayon worker it runs on: read the counters there, on a pool
     // of this test's own (the global pool's workers also run other tests' jobs under
@@ -388,7 +390,9 @@ fn ctrl_c_writes_a_checkpoint_and_exits_cleanly() {
     let text = grsph::scenes::builtin("circular_orbit_kerr")
         .unwrap()
         .replace("end_time = 1000.0", "end_time = 1.0e9")
-        .replace("max_dt = 0.5", "max_dt = 0.01");
+        .replace("max_dt = 0.5", "max_dt = 0.01")
+        // At most 1e5 scheduled snapshots per run (`MAX_SNAPSHOTS`).
+        .replace("every = 100.0", "every = 1.0e5");
     let file = dir.join("long.toml");
     std::fs::write(&file, &text).unwrap();
     let out = dir.join("out");

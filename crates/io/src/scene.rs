@@ -5,6 +5,14 @@
 
 use serde::Deserialize;
 
+/// The most snapshots one run may be scheduled to write (`output.every` against the run's
+/// length): 1e5 files is far beyond any analysis and keeps a mistyped `every` from filling a
+/// disk or stalling a run on output times closer than the time's rounding.
+pub const MAX_SNAPSHOTS: u64 = 100_000;
+
+/// Largest Euclidean norm of a dust particle's covariant U_i (see `Scene::validate`).
+pub const MAX_DUST_U: f64 = 1e8;
+
 /// A whole scene.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -651,7 +659,6 @@ impl Scene {
                 }
             }
         }
-        let dust_eos = matches!(self.eos, EosSpec::Dust);
         match self.eos {
             EosSpec::IdealGas { gamma } => check_gamma(&bad, "eos.gamma", gamma)?,
             EosSpec::Polytrope { k, gamma } => {
@@ -672,7 +679,7 @@ impl Scene {
         }
         let wendland_ok = matches!(self.spacetime, SpacetimeSpec::Minkowski)
             && matches!(self.eos, EosSpec::IdealGas { .. });
-        if !(self.kernel.kind.everywhere() || dust_eos || wendland_ok) {
+        if !(self.kernel.kind.everywhere() || wendland_ok) {
             return Err(bad(
                 "kernel.kind",
                 self.kernel.kind.name().into(),
@@ -838,6 +845,19 @@ impl Scene {
                             "must be finite",
                         ));
                     }
+                    // Beyond |U| ~ 1e8, 1 + U^2 rounds to U^2: the particle is null to
+                    // double precision and its Lorentz factor and energy are rounding noise.
+                    let u2: f64 = g.u.iter().map(|c| c * c).sum();
+                    if !(u2 < MAX_DUST_U * MAX_DUST_U) {
+                        return Err(bad(
+                            &format!("particles.list[{i}].u"),
+                            format!("{:?}", g.u),
+                            &format!(
+                                "|U_i| must be below {MAX_DUST_U:e} (beyond it 1 + U^2 rounds \
+                                 to U^2: the particle is no longer timelike in double precision)"
+                            ),
+                        ));
+                    }
                 }
             }
             ParticlesSpec::Michel {
@@ -992,6 +1012,29 @@ impl Scene {
                 "output.every",
                 self.output.every.to_string(),
                 "must be > 0",
+            ));
+        }
+        let origin = match self.spacetime {
+            SpacetimeSpec::Flrw { t0, .. } => t0,
+            _ => 0.0,
+        };
+        let outputs = (self.end_time - origin) / self.output.every;
+        if outputs > MAX_SNAPSHOTS as f64 {
+            return Err(bad(
+                "output.every",
+                self.output.every.to_string(),
+                &format!(
+                    "gives {outputs:.3e} snapshots from t = {origin} to end_time = {}; at most \
+                     {MAX_SNAPSHOTS} are written by one run (raise every)",
+                    self.end_time
+                ),
+            ));
+        }
+        if self.end_time <= origin {
+            return Err(bad(
+                "end_time",
+                self.end_time.to_string(),
+                &format!("must lie after the start time t0 = {origin}"),
             ));
         }
         Ok(())

@@ -1,0 +1,173 @@
+//! Checks made before anything is allocated or written: the particle count and memory a scene
+//! asks for, against the machine, and a restart's snapshot against its scene. `grsph check`
+//! and `run` share them, so a scene that passes `check` does not fail these at the start of a
+//! run.
+
+use crate::RunError;
+use grsph_io::Snapshot;
+use grsph_io::scene::{EosSpec, ParticlesSpec, Scene};
+use std::path::Path;
+
+/// Peak bytes per particle of a fluid run, rounded up from the measured 5.6-5.7 KiB at 1e5 and
+/// 1e6 particles (M6, 2 threads; `docs/accuracy.md`, cost section).
+pub const FLUID_BYTES_PER_PARTICLE: u64 = 6 * 1024;
+
+/// Bytes per dust particle (state, integrator stages, snapshot buffers; no neighbour lists).
+pub const DUST_BYTES_PER_PARTICLE: u64 = 1024;
+
+/// What a scene will allocate, estimated from its generator alone.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// Particles at the start (for Michel accretion, the scene's `count`).
+    pub particles: f64,
+    /// Peak memory in bytes.
+    pub bytes: f64,
+    /// The scene key that sets the count.
+    pub key: &'static str,
+}
+
+/// Estimates the particle number and peak memory of a scene without generating it. Restarts
+/// are counted from the snapshot's particle number (read by [`check_snapshot`]).
+pub fn estimate(scene: &Scene) -> Estimate {
+    let d = scene.dimension;
+    let dom = &scene.domain;
+    let extent = |k: usize| {
+        dom.hi.get(k).copied().unwrap_or(f64::NAN) - dom.lo.get(k).copied().unwrap_or(f64::NAN)
+    };
+    let (particles, key) = match &scene.particles {
+        ParticlesSpec::Riemann {
+            interface,
+            count_left,
+            left,
+            right,
+            ..
+        } => {
+            // Equal baryon number: each side's count is its baryon content over the left
+            // particle's; the computing-frame density carries W (flat-space estimate).
+            let a = (interface - dom.lo[0]) / *count_left as f64;
+            let w = |v: &[f64; 3]| 1.0 / (1.0 - v.iter().map(|c| c * c).sum::<f64>()).sqrt();
+            let transverse: f64 = (1..d).map(|k| extent(k) / a).product();
+            let left_count = *count_left as f64 * transverse;
+            let right_share = (right.n * w(&right.v) * (dom.hi[0] - interface))
+                / (left.n * w(&left.v) * (interface - dom.lo[0]));
+            (left_count * (1.0 + right_share), "particles.count_left")
+        }
+        ParticlesSpec::Uniform { spacing, .. } | ParticlesSpec::Blast { spacing, .. } => (
+            (0..d).map(|k| extent(k) / spacing).product(),
+            "particles.spacing",
+        ),
+        ParticlesSpec::Michel { count, .. } => (*count as f64, "particles.count"),
+        ParticlesSpec::Geodesics { list, orbits } => {
+            ((list.len() + orbits.len()) as f64, "particles.list")
+        }
+        ParticlesSpec::FromSnapshot { .. } => (0.0, "particles.path"),
+    };
+    let per = if matches!(scene.eos, EosSpec::Dust) {
+        DUST_BYTES_PER_PARTICLE
+    } else {
+        FLUID_BYTES_PER_PARTICLE
+    };
+    Estimate {
+        particles,
+        bytes: particles * per as f64,
+        key,
+    }
+}
+
+/// The memory this process may still allocate: `MemAvailable` of `/proc/meminfo` (Linux), or
+/// `None` where that is not known.
+pub fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Particle indices are 32-bit in the neighbour lists and orderings.
+pub const MAX_PARTICLES: f64 = u32::MAX as f64;
+
+/// Refuses a particle set that cannot be indexed or that would not fit in `available` bytes,
+/// naming the key, the count and the memory.
+pub fn check_size(
+    file: &str,
+    est: &Estimate,
+    available: Option<u64>,
+) -> Result<(), RunError> {
+    let gib = |b: f64| b / (1u64 << 30) as f64;
+    if !(est.particles <= MAX_PARTICLES) {
+        return Err(RunError::Setup(format!(
+            "{file}: {} gives about {:.3e} particles; at most {MAX_PARTICLES:.3e} are supported",
+            est.key, est.particles
+        )));
+    }
+    if let Some(avail) = available {
+        if est.bytes > avail as f64 {
+            return Err(RunError::Setup(format!(
+                "{file}: {} gives about {:.3e} particles, needing about {:.1} GiB (about {} KiB \
+                 per particle); this machine has {:.1} GiB available",
+                est.key,
+                est.particles,
+                gib(est.bytes),
+                (est.bytes / est.particles.max(1.0) / 1024.0).round(),
+                gib(avail as f64)
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that a restart's snapshot belongs to `scene`: same dimension and the same spacetime
+/// with the same parameters (mass, spin, t0 from the scene text the snapshot carries), and an
+/// end time after the snapshot's time.
+pub fn check_snapshot(scene: &Scene, path: &str, snap: &Snapshot) -> Result<(), RunError> {
+    if snap.dimension != scene.dimension as u64 {
+        return Err(RunError::Input(format!(
+            "{path}: snapshot has dimension {} but the scene has {}",
+            snap.dimension, scene.dimension
+        )));
+    }
+    if snap.spacetime != scene.spacetime.name() {
+        return Err(RunError::Input(format!(
+            "{path}: snapshot spacetime {} differs from the scene's {}",
+            snap.spacetime,
+            scene.spacetime.name()
+        )));
+    }
+    // The scene the snapshot was written by: its spacetime parameters must agree too.
+    if let Ok(original) = Scene::from_toml(&snap.scene, path) {
+        if original.spacetime != scene.spacetime {
+            return Err(RunError::Input(format!(
+                "{path}: the snapshot was run on {:?} but the scene sets spacetime = {:?}",
+                original.spacetime, scene.spacetime
+            )));
+        }
+    }
+    if snap.is_empty() {
+        return Err(RunError::Input(format!(
+            "{path}: the snapshot holds no particles"
+        )));
+    }
+    if !(scene.end_time > snap.time) {
+        return Err(RunError::Input(format!(
+            "{path}: end_time = {} does not lie after the snapshot's time {} (nothing to run)",
+            scene.end_time, snap.time
+        )));
+    }
+    Ok(())
+}
+
+/// Everything `grsph check` verifies beyond `Scene::validate`: the size against this machine
+/// and, for a restart, that the snapshot opens and belongs to the scene. Returns the estimate.
+pub fn preflight(scene: &Scene, file: &str) -> Result<Estimate, RunError> {
+    let mut est = estimate(scene);
+    if let ParticlesSpec::FromSnapshot { path } = &scene.particles {
+        let named = |e: RunError| RunError::Input(format!("{file}: particles.path: {e}"));
+        let snap = Snapshot::read(Path::new(path))
+            .map_err(|e| named(RunError::Input(e.to_string())))?;
+        check_snapshot(scene, path, &snap).map_err(named)?;
+        est.particles = snap.len() as f64;
+        est.bytes = est.particles * FLUID_BYTES_PER_PARTICLE as f64;
+    }
+    check_size(file, &est, available_memory())?;
+    Ok(est)
+}
