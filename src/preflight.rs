@@ -88,11 +88,7 @@ pub const MAX_PARTICLES: f64 = u32::MAX as f64;
 
 /// Refuses a particle set that cannot be indexed or that would not fit in `available` bytes,
 /// naming the key, the count and the memory.
-pub fn check_size(
-    file: &str,
-    est: &Estimate,
-    available: Option<u64>,
-) -> Result<(), RunError> {
+pub fn check_size(file: &str, est: &Estimate, available: Option<u64>) -> Result<(), RunError> {
     let gib = |b: f64| b / (1u64 << 30) as f64;
     if !(est.particles <= MAX_PARTICLES) {
         return Err(RunError::Setup(format!(
@@ -162,8 +158,8 @@ pub fn preflight(scene: &Scene, file: &str) -> Result<Estimate, RunError> {
     let mut est = estimate(scene);
     if let ParticlesSpec::FromSnapshot { path } = &scene.particles {
         let named = |e: RunError| RunError::Input(format!("{file}: particles.path: {e}"));
-        let snap = Snapshot::read(Path::new(path))
-            .map_err(|e| named(RunError::Input(e.to_string())))?;
+        let snap =
+            Snapshot::read(Path::new(path)).map_err(|e| named(RunError::Input(e.to_string())))?;
         check_snapshot(scene, path, &snap).map_err(named)?;
         est.particles = snap.len() as f64;
         est.bytes = est.particles * FLUID_BYTES_PER_PARTICLE as f64;

@@ -721,14 +721,8 @@ fn run_dust<M: Metric>(
             let mut xs: Vec<([f64; 3], [f64; 3])> = list.iter().map(|g| (g.x, g.u)).collect();
             for (i, o) in orbits.iter().enumerate() {
                 xs.push(
-                    orbit_initial(
-                        &scene.spacetime,
-                        &metric,
-                        o.radius,
-                        o.sense,
-                        o.omega_factor,
-                    )
-                    .map_err(|e| RunError::Setup(format!("particles.orbits[{i}]: {e}")))?,
+                    orbit_initial(&scene.spacetime, &metric, o.radius, o.sense, o.omega_factor)
+                        .map_err(|e| RunError::Setup(format!("particles.orbits[{i}]: {e}")))?,
                 );
             }
             let n = xs.len();

@@ -74,7 +74,11 @@ fn failed_steps_are_halved_reported_and_conserve_energy() {
     // The table records the step actually taken: the times add up.
     for w in rows.windows(2) {
         let (t0, dt, t1) = (w[0][0], w[0][1], w[1][0]);
-        assert_eq!(t0 + dt, t1, "row at t = {t0}: dt = {dt} but the next row is at {t1}");
+        assert_eq!(
+            t0 + dt,
+            t1,
+            "row at t = {t0}: dt = {dt} but the next row is at {t1}"
+        );
     }
     // Pair terms are antisymmetric and the open x-ends exchange nothing: total energy (eq. 31)
     // is conserved to round-off through the repeated steps (about 1e-16 per pair sum and

@@ -91,9 +91,8 @@ fn restart_with_output_every_is_bitwise_and_keeps_the_output_times() {
         "state differs after the restart"
     );
     // The restart writes exactly the straight run's output times after the checkpoint.
-    let times = |paths: &[PathBuf]| -> Vec<u64> {
-        paths.iter().map(|p| read(p).time.to_bits()).collect()
-    };
+    let times =
+        |paths: &[PathBuf]| -> Vec<u64> { paths.iter().map(|p| read(p).time.to_bits()).collect() };
     let after: Vec<u64> = times(&a.snapshots)
         .into_iter()
         .filter(|&t| f64::from_bits(t) > t_cp)
@@ -138,7 +137,10 @@ fn impossible_sizes_are_refused_before_allocation_with_the_figure() {
     );
     assert!(!dir.exists(), "nothing is written for a refused scene");
     let e = preflight(&s, "huge.toml").unwrap_err().to_string();
-    assert!(e.contains("huge.toml") && e.contains("particles.count_left"), "{e}");
+    assert!(
+        e.contains("huge.toml") && e.contains("particles.count_left"),
+        "{e}"
+    );
     // Memory: 1e6 fluid particles need about 5.9 GiB; on a machine with 1 GiB free the run is
     // refused, naming both figures.
     let est = Estimate {
@@ -226,7 +228,10 @@ fn check_opens_a_restarts_snapshot_and_restarts_must_move_forward() {
     let e = preflight(&scene(&restart_of(&text, &corrupt)), "restart.toml")
         .unwrap_err()
         .to_string();
-    assert!(e.contains("particles.path") && e.contains("corrupt.h5"), "{e}");
+    assert!(
+        e.contains("particles.path") && e.contains("corrupt.h5"),
+        "{e}"
+    );
     // A checkpoint at t = 0.05; a restart to end_time 0.03 has nothing to run.
     let out = dir.join("run");
     run(&scene(&text), &opts(&out, &text, None, false)).unwrap();
@@ -282,7 +287,10 @@ fn dust_set_up_errors_name_the_scene_entry() {
     let e = run(&scene(&text), &opts(&dir, &text, None, false))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("particles.list[0]") && e.contains("horizon"), "{e}");
+    assert!(
+        e.contains("particles.list[0]") && e.contains("horizon"),
+        "{e}"
+    );
     // Inside the photon orbit (r = 2.35 M for a = 0.5) no circular orbit is timelike.
     let text = dust(ok, 2.0, "");
     let e = run(&scene(&text), &opts(&dir, &text, None, false))
