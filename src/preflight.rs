@@ -96,18 +96,18 @@ pub fn check_size(file: &str, est: &Estimate, available: Option<u64>) -> Result<
             est.key, est.particles
         )));
     }
-    if let Some(avail) = available {
-        if est.bytes > avail as f64 {
-            return Err(RunError::Setup(format!(
-                "{file}: {} gives about {:.3e} particles, needing about {:.1} GiB (about {} KiB \
+    if let Some(avail) = available
+        && est.bytes > avail as f64
+    {
+        return Err(RunError::Setup(format!(
+            "{file}: {} gives about {:.3e} particles, needing about {:.1} GiB (about {} KiB \
                  per particle); this machine has {:.1} GiB available",
-                est.key,
-                est.particles,
-                gib(est.bytes),
-                (est.bytes / est.particles.max(1.0) / 1024.0).round(),
-                gib(avail as f64)
-            )));
-        }
+            est.key,
+            est.particles,
+            gib(est.bytes),
+            (est.bytes / est.particles.max(1.0) / 1024.0).round(),
+            gib(avail as f64)
+        )));
     }
     Ok(())
 }
@@ -130,13 +130,13 @@ pub fn check_snapshot(scene: &Scene, path: &str, snap: &Snapshot) -> Result<(), 
         )));
     }
     // The scene the snapshot was written by: its spacetime parameters must agree too.
-    if let Ok(original) = Scene::from_toml(&snap.scene, path) {
-        if original.spacetime != scene.spacetime {
-            return Err(RunError::Input(format!(
-                "{path}: the snapshot was run on {:?} but the scene sets spacetime = {:?}",
-                original.spacetime, scene.spacetime
-            )));
-        }
+    if let Ok(original) = Scene::from_toml(&snap.scene, path)
+        && original.spacetime != scene.spacetime
+    {
+        return Err(RunError::Input(format!(
+            "{path}: the snapshot was run on {:?} but the scene sets spacetime = {:?}",
+            original.spacetime, scene.spacetime
+        )));
     }
     if snap.is_empty() {
         return Err(RunError::Input(format!(

@@ -700,6 +700,7 @@ fn fluid_snapshot<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: u
         e: st.e.clone(),
         theta: d.theta.clone(),
         alpha_av: st.alpha_av.clone(),
+        kernel_support: K::SUPPORT,
         ..Snapshot::default()
     }
 }

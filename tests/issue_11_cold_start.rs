@@ -75,8 +75,8 @@ fn failed_steps_are_halved_reported_and_conserve_energy() {
     for w in rows.windows(2) {
         let (t0, dt, t1) = (w[0][0], w[0][1], w[1][0]);
         assert_eq!(
-            t0 + dt,
-            t1,
+            (t0 + dt).to_bits(),
+            t1.to_bits(),
             "row at t = {t0}: dt = {dt} but the next row is at {t1}"
         );
     }

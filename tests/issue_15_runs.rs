@@ -164,7 +164,7 @@ fn without_every_the_first_and_last_states_are_written() {
     let dir = tmp("default-output");
     let s = run(&scene(&text), &opts(&dir, &text, None, false)).unwrap();
     assert_eq!(s.snapshots.len(), 2, "{:?}", s.snapshots);
-    assert_eq!(read(&s.snapshots[0]).time, 0.0);
+    assert_eq!(read(&s.snapshots[0]).time.to_bits(), 0.0f64.to_bits());
     let last = read(&s.snapshots[1]);
     assert_eq!(last.time.to_bits(), s.time.to_bits());
     assert!((last.time - 0.05).abs() < 1e-15);

@@ -3,8 +3,8 @@
 //! - `ci`: what CI runs: `cargo fmt --check`, `cargo clippy --workspace --all-targets -D warnings`,
 //!   `deny`, then `test`.
 //! - `test`: the whole test suite: unit, integration and property tests of every crate, benches
-//!   compiled and run once in test mode, and doc tests. Installs the Python h5py package first
-//!   if it is missing (the snapshot test opens a snapshot with it).
+//!   compiled and run once in test mode, and doc tests. Installs the Python h5py and yt packages
+//!   first if they are missing (the snapshot tests open snapshots with them).
 //! - `deny`: `cargo deny check bans licenses sources` (the checks that work offline), installing
 //!   cargo-deny first if it is missing.
 //! - `bench [--summary]`: every criterion benchmark of the workspace on one thread
@@ -126,16 +126,20 @@ fn clippy() -> Step {
 
 fn tests() -> Vec<Step> {
     let mut steps = Vec::new();
-    let have_h5py = Command::new("python3")
-        .args(["-c", "import h5py"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have_h5py {
-        steps.push(Step {
-            program: "python3".to_owned(),
-            args: vec!["-m", "pip", "install", "--quiet", "h5py"],
-            env: None,
-        });
+    // The snapshot tests open files with h5py and yt (the GADGET-HDF5 layout); both are
+    // installed here when missing.
+    for module in ["h5py", "yt"] {
+        let have = Command::new("python3")
+            .args(["-c", &format!("import {module}")])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if !have {
+            steps.push(Step {
+                program: "python3".to_owned(),
+                args: vec!["-m", "pip", "install", "--quiet", module],
+                env: None,
+            });
+        }
     }
     steps.extend([
         cargo(&["test", "--workspace", "--all-targets", "--locked"]),

@@ -9,4 +9,4 @@ mod snapshot;
 
 pub use diagnostics::{Diagnostics, DiagnosticsRow, HEADER};
 pub use scene::{Scene, SceneError};
-pub use snapshot::{Snapshot, SnapshotError, UNITS};
+pub use snapshot::{GADGET_UNITS, Snapshot, SnapshotError, UNITS};

@@ -1,7 +1,10 @@
 //! HDF5 snapshots and checkpoints (layout in `docs/scenes.md`, section "Snapshots").
 //!
 //! One dataset per field at the root of the file, particle index first: `x`, `v`, `s` are
-//! n x 3, the others length n; attributes describe the run. A checkpoint is a snapshot that
+//! n x 3, the others length n; attributes describe the run. The same file also carries the
+//! GADGET-HDF5 layout that yt's Gadget frontend reads (`/Header`, `/PartType0`), so
+//! `yt.load(path)` opens a snapshot as SPH data unmodified (`docs/scenes.md`, "Opening
+//! snapshots"). A checkpoint is a snapshot that
 //! also carries the solver's starting guesses (`h_guess`, `p_guess`), so a restart repeats the
 //! interrupted run bit for bit. Files are written to `<name>.tmp` and renamed, so a crash never
 //! leaves a half-written snapshot under the final name.
@@ -38,6 +41,9 @@ pub struct Snapshot {
     pub n_comp: Vec<f64>,
     /// Rest-frame densities n.
     pub n: Vec<f64>,
+    /// The kernel's support radius in units of h (2 for M4, 3 for M6; 0 for dust, which has no
+    /// kernel): `/PartType0/SmoothingLength` is this times h, the radius yt's kernels expect.
+    pub kernel_support: f64,
     /// Specific internal energies u.
     pub u: Vec<f64>,
     /// Pressures P.
@@ -55,6 +61,9 @@ pub struct Snapshot {
     /// Checkpoint only: con2prim's starting pressures.
     pub p_guess: Option<Vec<f64>>,
 }
+
+/// What the GADGET-HDF5 datasets hold, in the file (`/Header` attribute `grsph_units`).
+pub const GADGET_UNITS: &str = "code units G = c = 1 (lengths and times in units of the black-hole mass M where there is one): Coordinates x^i, Velocities coordinate v^i = dx^i/dt (c = 1), Masses baryon number nu, Density computing-frame baryon density N = sqrt(gamma) W n (baryons per coordinate volume), InternalEnergy specific internal energy u in the rest frame (c^2 = 1), SmoothingLength the kernel's support radius (kernel_support h); yt's Gadget unit defaults do not apply: pass unit_base";
 
 /// Units written into every snapshot.
 pub const UNITS: &str = "G = c = 1; lengths and times in units of the black-hole mass M where there is one; energies per baryon in m0 c^2";
@@ -130,6 +139,8 @@ impl Snapshot {
             "checkpoint",
             AttrValue::U64(u64::from(self.h_guess.is_some())),
         );
+        b.set_attr("kernel_support", AttrValue::F64(self.kernel_support));
+        self.gadget_groups(&mut b);
         b.create_dataset("id")
             .with_u64_data(&self.id)
             .with_shape(&[n]);
@@ -167,6 +178,78 @@ impl Snapshot {
         std::fs::write(&tmp, &bytes).map_err(|e| werr(e.to_string()))?;
         std::fs::rename(&tmp, path).map_err(|e| werr(e.to_string()))?;
         Ok(())
+    }
+
+    /// The GADGET-HDF5 groups yt's Gadget frontend reads: gas only (type 0), per-particle masses
+    /// (MassTable zero), one file. No `Code` attribute, so yt does not pick another frontend.
+    /// Masses are baryon numbers nu and Density the computing-frame density N, so that
+    /// Masses / Density is the particle's coordinate volume, as SPH interpolation needs.
+    fn gadget_groups(&self, b: &mut FileBuilder) {
+        let n = self.len() as u64;
+        // yt places a Gadget box at [0, BoxSize]^3; grsph's coordinates are not shifted, so the
+        // particles' extent (padded by the largest support radius) is recorded for yt's
+        // `bounding_box` argument, and BoxSize is its largest side.
+        let support: Vec<f64> = self.h.iter().map(|h| self.kernel_support * h).collect();
+        let pad = support.iter().copied().fold(0.0, f64::max);
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for x in &self.x {
+            for k in 0..3 {
+                lo[k] = lo[k].min(x[k] - pad);
+                hi[k] = hi[k].max(x[k] + pad);
+            }
+        }
+        if self.x.is_empty() {
+            (lo, hi) = ([0.0; 3], [1.0; 3]);
+        }
+        let side = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+        let count = u32::try_from(n).unwrap_or(u32::MAX);
+        let high = u32::try_from(n >> 32).unwrap_or(u32::MAX);
+        let mut header = b.create_group("Header");
+        header.set_attr(
+            "NumPart_ThisFile",
+            AttrValue::U32Array(vec![count, 0, 0, 0, 0, 0]),
+        );
+        header.set_attr(
+            "NumPart_Total",
+            AttrValue::U32Array(vec![count, 0, 0, 0, 0, 0]),
+        );
+        header.set_attr(
+            "NumPart_Total_HighWord",
+            AttrValue::U32Array(vec![high, 0, 0, 0, 0, 0]),
+        );
+        header.set_attr("MassTable", AttrValue::F64Array(vec![0.0; 6]));
+        header.set_attr("NumFilesPerSnapshot", AttrValue::I32(1));
+        header.set_attr("Time", AttrValue::F64(self.time));
+        header.set_attr("Redshift", AttrValue::F64(0.0));
+        header.set_attr("BoxSize", AttrValue::F64(side));
+        header.set_attr("Omega0", AttrValue::F64(0.0));
+        header.set_attr("OmegaLambda", AttrValue::F64(0.0));
+        header.set_attr("HubbleParam", AttrValue::F64(1.0));
+        header.set_attr("grsph_bounding_box_lo", AttrValue::F64Array(lo.to_vec()));
+        header.set_attr("grsph_bounding_box_hi", AttrValue::F64Array(hi.to_vec()));
+        header.set_attr("grsph_units", AttrValue::String(GADGET_UNITS.to_owned()));
+        b.add_group(header.finish());
+        let mut gas = b.create_group("PartType0");
+        for (name, v) in [("Coordinates", &self.x), ("Velocities", &self.v)] {
+            gas.create_dataset(name)
+                .with_f64_data(&flat3(v))
+                .with_shape(&[n, 3]);
+        }
+        for (name, v) in [
+            ("Masses", &self.nu),
+            ("Density", &self.n_comp),
+            ("InternalEnergy", &self.u),
+        ] {
+            gas.create_dataset(name).with_f64_data(v).with_shape(&[n]);
+        }
+        gas.create_dataset("SmoothingLength")
+            .with_f64_data(&support)
+            .with_shape(&[n]);
+        gas.create_dataset("ParticleIDs")
+            .with_u64_data(&self.id)
+            .with_shape(&[n]);
+        b.add_group(gas.finish());
     }
 
     /// Reads and checks a snapshot: every field present with n (or n x 3) entries, finite.
@@ -240,6 +323,11 @@ impl Snapshot {
             ));
         }
         let checkpoint = num("checkpoint")? != 0.0;
+        // Written since the GADGET layout was added; 0 (unknown) for older snapshots.
+        let kernel_support = match attrs.get("kernel_support") {
+            None => 0.0,
+            Some(_) => num("kernel_support")?,
+        };
         Ok(Snapshot {
             time: num("time")?,
             step: num("step")? as u64,
@@ -254,6 +342,7 @@ impl Snapshot {
             nu: read_f64("nu", n)?,
             n_comp: read_f64("n_comp", n)?,
             n: read_f64("n", n)?,
+            kernel_support,
             u: read_f64("u", n)?,
             p: read_f64("p", n)?,
             h: read_f64("h", n)?,

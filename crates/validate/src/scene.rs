@@ -68,6 +68,8 @@ fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
             checkpoint: dir.join("checkpoint.h5"),
             interrupted: false,
             particles: last.len(),
+            // Repeated steps are reported on stderr, not kept in the run's files.
+            retried_steps: 0,
         },
         last,
         wall,
