@@ -53,10 +53,8 @@ fn failed_steps_are_halved_reported_and_conserve_energy() {
     let opts = RunOptions {
         out_dir: dir.clone(),
         scene_text: SCENE.to_owned(),
-        progress: false,
-        stop: None,
-        max_steps: None,
         overwrite: true,
+        ..RunOptions::default()
     };
     let s = run(&scene, &opts).expect("the run survives the cold start");
     assert!(

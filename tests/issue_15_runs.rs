@@ -21,10 +21,9 @@ fn opts(dir: &Path, text: &str, max_steps: Option<u64>, overwrite: bool) -> RunO
     RunOptions {
         out_dir: dir.to_path_buf(),
         scene_text: text.to_owned(),
-        progress: false,
-        stop: None,
         max_steps,
         overwrite,
+        ..RunOptions::default()
     }
 }
 

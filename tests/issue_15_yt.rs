@@ -38,10 +38,9 @@ fn yt_loads_a_snapshot_as_sph_data_and_projects_the_column_density() {
         &RunOptions {
             out_dir: dir.clone(),
             scene_text: BOX.to_owned(),
-            progress: false,
-            stop: None,
             max_steps: Some(1),
             overwrite: true,
+            ..RunOptions::default()
         },
     )
     .unwrap();
