@@ -443,11 +443,7 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
             (Start::from_seeds(0.0, &seeds), Some(spacing), Some(seeds))
         }
         _ => {
-            let t0 = if let SpacetimeSpec::Flrw { t0, .. } = scene.spacetime {
-                t0
-            } else {
-                0.0
-            };
+            let t0 = scene.start_time();
             // Seeds carry the rest-frame density n; their baryon numbers follow from the
             // computing-frame density N = sqrt(gamma) W n at the start event.
             let frame = |x: &[f64; 3], s: &grsph_io::scene::FluidState| -> Result<f64, RunError> {
@@ -956,7 +952,7 @@ where
     let t_end = scene.end_time;
     let mut t = t_start;
     let mut step_no = step_start;
-    let mut schedule = OutputSchedule::new(scene_origin(scene), scene.output.every, t_start);
+    let mut schedule = OutputSchedule::new(scene.start_time(), scene.output.every, t_start);
     let mut next_out = schedule.next();
     let mut snapshots = Vec::new();
     let mut rates = State::zeros(st.len());
@@ -1109,16 +1105,6 @@ fn retryable(e: &StepError<grsph_sph_gr::SphError>) -> bool {
         StepError::Rhs(SphError::Con2Prim { .. } | SphError::Density { .. }) => true,
         StepError::Rhs(_) => false,
         StepError::NotConverged { .. } => true,
-    }
-}
-
-/// The time at which a scene's clock starts: FLRW's t0, else 0. Output times are counted from
-/// it, also in a restart, so that a restarted run writes at the same times and takes the same
-/// steps as one that was never interrupted.
-fn scene_origin(scene: &Scene) -> f64 {
-    match scene.spacetime {
-        SpacetimeSpec::Flrw { t0, .. } => t0,
-        _ => 0.0,
     }
 }
 

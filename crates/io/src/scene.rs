@@ -547,6 +547,15 @@ pub enum SceneError {
 }
 
 impl Scene {
+    /// The time at which the scene's clock starts: FLRW's t0, else 0. `end_time` is absolute,
+    /// and output times are counted from here (also in a restart).
+    pub fn start_time(&self) -> f64 {
+        match self.spacetime {
+            SpacetimeSpec::Flrw { t0, .. } => t0,
+            _ => 0.0,
+        }
+    }
+
     /// Parses and validates scene text; `file` names it in errors.
     pub fn from_toml(text: &str, file: &str) -> Result<Self, SceneError> {
         let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
@@ -1014,10 +1023,7 @@ impl Scene {
                 "must be > 0",
             ));
         }
-        let origin = match self.spacetime {
-            SpacetimeSpec::Flrw { t0, .. } => t0,
-            _ => 0.0,
-        };
+        let origin = self.start_time();
         let outputs = (self.end_time - origin) / self.output.every;
         if outputs > MAX_SNAPSHOTS as f64 {
             return Err(bad(
