@@ -44,12 +44,17 @@ pub fn estimate(scene: &Scene) -> Estimate {
         } => {
             // Equal baryon number: each side's count is its baryon content over the left
             // particle's; the computing-frame density carries W (flat-space estimate).
-            let a = (interface - dom.lo[0]) / *count_left as f64;
+            // (`Scene::validate` requires the domain; NaN here, and a refusal, if it is absent.)
+            let (lo, hi) = (
+                dom.lo.first().copied().unwrap_or(f64::NAN),
+                dom.hi.first().copied().unwrap_or(f64::NAN),
+            );
+            let a = (interface - lo) / *count_left as f64;
             let w = |v: &[f64; 3]| 1.0 / (1.0 - v.iter().map(|c| c * c).sum::<f64>()).sqrt();
             let transverse: f64 = (1..d).map(|k| extent(k) / a).product();
             let left_count = *count_left as f64 * transverse;
-            let right_share = (right.n * w(&right.v) * (dom.hi[0] - interface))
-                / (left.n * w(&left.v) * (interface - dom.lo[0]));
+            let right_share = (right.n * w(&right.v) * (hi - interface))
+                / (left.n * w(&left.v) * (interface - lo));
             (left_count * (1.0 + right_share), "particles.count_left")
         }
         ParticlesSpec::Uniform { spacing, .. } | ParticlesSpec::Blast { spacing, .. } => (
