@@ -17,6 +17,7 @@ pub use grsph_sph_gr as sph;
 
 mod michel;
 pub mod preflight;
+pub mod render;
 pub mod run;
 pub mod scenes;
 mod setup;

@@ -46,6 +46,39 @@ enum Command {
     },
     /// List the built-in scenes.
     Scenes,
+    /// Draw a snapshot as a PNG: a map (slice or projection) in 2D and 3D, a profile in 1D.
+    Render {
+        /// Snapshot or checkpoint (HDF5).
+        snapshot: PathBuf,
+        /// Output PNG (default: the snapshot's path with extension .png).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Field: N (computing-frame density; projected: column density), n, p, u, vx, vy, vz,
+        /// speed, h, alpha.
+        #[arg(long, default_value = "N")]
+        field: String,
+        /// Line of sight (projection) or slice normal: x, y or z.
+        #[arg(long, default_value = "z")]
+        axis: String,
+        /// Draw a slice through the particles instead of a projection (3D).
+        #[arg(long)]
+        slice: bool,
+        /// Slice position along the axis (default: the centre's coordinate).
+        #[arg(long, allow_hyphen_values = true)]
+        at: Option<f64>,
+        /// Side of the square view in code units (default: the particles' extent).
+        #[arg(long)]
+        width: Option<f64>,
+        /// Centre of the view, "x,y,z" (default: the centre of the particles' bounding box).
+        #[arg(long, allow_hyphen_values = true)]
+        centre: Option<String>,
+        /// Pixels per side of the map.
+        #[arg(long, default_value_t = 512)]
+        resolution: usize,
+        /// Colour scale: auto, log or linear.
+        #[arg(long, default_value = "auto")]
+        scale: String,
+    },
     /// Print a snapshot's metadata and summary statistics.
     Info {
         /// Snapshot or checkpoint (HDF5).
@@ -138,6 +171,9 @@ fn main() -> ExitCode {
                             .map_or(String::new(), |f| f.to_string_lossy().into_owned()),
                         out_dir.display()
                     );
+                    if let Some(last) = s.renders.last() {
+                        eprintln!("grsph: picture of the final state: {}", last.display());
+                    }
                     if s.retried_steps > 0 {
                         eprintln!(
                             "grsph: {} step(s) failed at their Courant step and were repeated with \
@@ -183,6 +219,37 @@ fn main() -> ExitCode {
             }
             ExitCode::SUCCESS
         }
+        Command::Render {
+            snapshot,
+            out,
+            field,
+            axis,
+            slice,
+            at,
+            width,
+            centre,
+            resolution,
+            scale,
+        } => {
+            let opts = match render_options(
+                &field, &axis, slice, at, width, centre.as_deref(), resolution, &scale,
+            ) {
+                Ok(o) => o,
+                Err(e) => return fail(&e),
+            };
+            let snap = match Snapshot::read(&snapshot) {
+                Ok(s) => s,
+                Err(e) => return fail(&e.to_string()),
+            };
+            let path = out.unwrap_or_else(|| snapshot.with_extension("png"));
+            match grsph::render::render(&snap, &opts, &path) {
+                Ok(r) => {
+                    println!("{}", r.path.display());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => fail(&format!("{}: {e}", snapshot.display())),
+            }
+        }
         Command::Info { snapshot } => match Snapshot::read(&snapshot) {
             Ok(s) => {
                 println!("{}", snapshot.display());
@@ -221,6 +288,57 @@ fn main() -> ExitCode {
             Err(e) => fail(&e.to_string()),
         },
     }
+}
+
+/// The render options from the command line, naming the flag and value of a bad one.
+fn render_options(
+    field: &str,
+    axis: &str,
+    slice: bool,
+    at: Option<f64>,
+    width: Option<f64>,
+    centre: Option<&str>,
+    resolution: usize,
+    scale: &str,
+) -> Result<grsph::render::RenderOptions, String> {
+    use grsph::render::{Mode, RenderOptions, Scale};
+    let field = field.parse().map_err(|e| format!("--{e}"))?;
+    let axis = match axis {
+        "x" => 0,
+        "y" => 1,
+        "z" => 2,
+        _ => return Err(format!("--axis = {axis:?} is unknown; choose x, y or z")),
+    };
+    let scale = match scale {
+        "auto" => Scale::Auto,
+        "log" => Scale::Log,
+        "linear" => Scale::Linear,
+        _ => return Err(format!("--scale = {scale:?} is unknown; choose auto, log or linear")),
+    };
+    let centre = match centre {
+        None => None,
+        Some(text) => {
+            let parts: Vec<Result<f64, _>> = text.split(',').map(|p| p.trim().parse()).collect();
+            match parts.as_slice() {
+                [Ok(x), Ok(y), Ok(z)] => Some([*x, *y, *z]),
+                _ => {
+                    return Err(format!(
+                        "--centre = {text:?} is invalid: give three numbers \"x,y,z\""
+                    ));
+                }
+            }
+        }
+    };
+    Ok(RenderOptions {
+        field,
+        axis,
+        mode: if slice { Mode::Slice } else { Mode::Projection },
+        width,
+        centre,
+        at,
+        resolution,
+        scale,
+    })
 }
 
 fn fail(message: &str) -> ExitCode {

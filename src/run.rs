@@ -55,6 +55,8 @@ pub struct RunSummary {
     pub passes: ActivePasses,
     /// Snapshots written.
     pub snapshots: Vec<PathBuf>,
+    /// Pictures written beside them (`output.render = true`).
+    pub renders: Vec<PathBuf>,
     /// The checkpoint written at the end or on interruption.
     pub checkpoint: PathBuf,
     /// True if stopped by the stop flag or `max_steps`.
@@ -169,13 +171,14 @@ fn prepare_out_dir(dir: &Path, overwrite: bool) -> Result<(), RunError> {
     Ok(())
 }
 
-/// A file the run writes: `snapshot_NNNNN.h5`, `checkpoint.h5`, `diagnostics.csv`.
+/// A file the run writes: `snapshot_NNNNN.h5` (and its picture `snapshot_NNNNN.png`),
+/// `checkpoint.h5`, `diagnostics.csv`.
 fn is_run_output(name: &str) -> bool {
     name == "checkpoint.h5"
         || name == "diagnostics.csv"
         || name
             .strip_prefix("snapshot_")
-            .and_then(|r| r.strip_suffix(".h5"))
+            .and_then(|r| r.strip_suffix(".h5").or_else(|| r.strip_suffix(".png")))
             .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()))
 }
 
@@ -955,6 +958,7 @@ where
     let mut schedule = OutputSchedule::new(scene.start_time(), scene.output.every, t_start);
     let mut next_out = schedule.next();
     let mut snapshots = Vec::new();
+    let mut renders = Vec::new();
     let mut rates = State::zeros(st.len());
     let mut ws = Workspace::new(st);
     let mut backup = st.clone();
@@ -995,6 +999,19 @@ where
             ));
             snap.write(&path)
                 .map_err(|e| RunError::Output(e.to_string()))?;
+            if scene.output.render {
+                // A picture that cannot be drawn does not stop the physics; it is reported.
+                match crate::render::render_beside(snap, &path) {
+                    Ok(r) => renders.push(r.path),
+                    Err(e) => {
+                        let line = format!("grsph: warning: no picture of {}: {e}", path.display());
+                        match &bar {
+                            Some(b) => b.suspend(|| eprintln!("{line}")),
+                            None => eprintln!("{line}"),
+                        }
+                    }
+                }
+            }
             snapshots.push(path);
             schedule.pass(t);
             next_out = schedule.next();
@@ -1088,6 +1105,7 @@ where
         time: t,
         passes,
         snapshots,
+        renders,
         checkpoint,
         interrupted,
         particles: st.len(),

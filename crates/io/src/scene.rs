@@ -498,6 +498,10 @@ pub struct OutputSpec {
     /// Simulation time between snapshots (the first at t = 0, the last at end_time).
     #[serde(default = "every")]
     pub every: f64,
+    /// Draw every snapshot as a PNG beside it (`snapshot_NNNNN.png`): a profile of n, v, P in
+    /// 1D, a map of N in 2D, the column density along z in 3D (`grsph render` draws others).
+    #[serde(default)]
+    pub render: bool,
 }
 
 fn every() -> f64 {
@@ -507,7 +511,8 @@ fn every() -> f64 {
 impl Default for OutputSpec {
     fn default() -> Self {
         Self {
-            every: f64::INFINITY,
+            every: every(),
+            render: false,
         }
     }
 }

@@ -70,15 +70,9 @@ fn short(v: f64) -> String {
     }
 }
 
-/// Registers the compiled-in font once.
+/// Registers the compiled-in font once (shared with `grsph render`).
 pub(crate) fn init_fonts() {
-    // A second registration of the same name is harmless; an invalid font cannot happen with
-    // the bundled DejaVu bytes, so a failure is only reported.
-    if plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
-        .is_err()
-    {
-        eprintln!("warning: could not register the DejaVu font; plots may lack text");
-    }
+    grsph::render::init_fonts();
 }
 
 fn range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
