@@ -66,13 +66,17 @@ enum Command {
         /// Slice position along the axis (default: the centre's coordinate).
         #[arg(long, allow_hyphen_values = true)]
         at: Option<f64>,
-        /// Side of the square view in code units (default: the particles' extent).
+        /// Horizontal extent of the view in code units (default: the particles' extent, the
+        /// domain's along a periodic axis).
         #[arg(long)]
         width: Option<f64>,
+        /// Vertical extent of the view (default: --width if given, else the extent).
+        #[arg(long)]
+        height: Option<f64>,
         /// Centre of the view, "x,y,z" (default: the centre of the particles' bounding box).
         #[arg(long, allow_hyphen_values = true)]
         centre: Option<String>,
-        /// Pixels per side of the map.
+        /// Pixels along the longer side of the map (square pixels).
         #[arg(long, default_value_t = 512)]
         resolution: usize,
         /// Colour scale: auto, log or linear.
@@ -227,12 +231,20 @@ fn main() -> ExitCode {
             slice,
             at,
             width,
+            height,
             centre,
             resolution,
             scale,
         } => {
             let opts = match render_options(
-                &field, &axis, slice, at, width, centre.as_deref(), resolution, &scale,
+                &field,
+                &axis,
+                slice,
+                at,
+                [width, height],
+                centre.as_deref(),
+                resolution,
+                &scale,
             ) {
                 Ok(o) => o,
                 Err(e) => return fail(&e),
@@ -296,7 +308,7 @@ fn render_options(
     axis: &str,
     slice: bool,
     at: Option<f64>,
-    width: Option<f64>,
+    [width, height]: [Option<f64>; 2],
     centre: Option<&str>,
     resolution: usize,
     scale: &str,
@@ -334,6 +346,7 @@ fn render_options(
         axis,
         mode: if slice { Mode::Slice } else { Mode::Projection },
         width,
+        height,
         centre,
         at,
         resolution,

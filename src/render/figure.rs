@@ -152,14 +152,15 @@ impl ColourScale {
 pub(crate) fn map(m: &Map, title: &str, log: bool, path: &Path) -> Result<(), RenderError> {
     init_fonts();
     let scale = ColourScale::new(&m.values, log)?;
-    let n = m.n as u32;
-    // The plotting area is the map's resolution; margins hold the title, axes and colour bar.
+    let (nx, ny) = (m.nx as u32, m.ny as u32);
+    // The plotting area is the map's resolution; margins hold the title, axes and colour bar
+    // (a bar at least 200 pixels tall, and room for the title above a narrow map).
     let (left, top, bottom, right) = (80u32, 70u32, 55u32, 150u32);
-    let (w, h) = (left + n + 20 + right, top + n + bottom);
+    let (w, h) = ((left + nx + 20 + right).max(560), top + ny.max(200) + bottom);
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        draw_map(&root, m, title, &scale, (left, top, bottom, n)).map_err(|e| err(path, e))?;
+        draw_map(&root, m, title, &scale, (left, top, bottom, nx, ny)).map_err(|e| err(path, e))?;
         root.present().map_err(|e| err(path, e))?;
     }
     write_png(path, &rgb, w, h)
@@ -170,7 +171,7 @@ fn draw_map<DB: DrawingBackend>(
     m: &Map,
     title: &str,
     scale: &ColourScale,
-    (left, top, bottom, n): (u32, u32, u32, u32),
+    (left, top, bottom, nx, ny): (u32, u32, u32, u32, u32),
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -178,33 +179,37 @@ where
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     title_lines(root, title)?;
     let names = ["x", "y", "z"];
-    let (map_area, bar_area) = root.split_horizontally(left + n + 20);
+    let (map_area, bar_area) = root.split_horizontally(left + nx + 20);
     let (a0, b0) = (m.corner[0], m.corner[1]);
+    let (wa, wb) = (m.nx as f64 * m.pixel, m.ny as f64 * m.pixel);
+    let (_, full_h) = root.dim_in_pixel();
     let mut chart = ChartBuilder::on(&map_area)
         .margin_top(top)
         .margin_right(20)
+        .margin_bottom(full_h - top - ny - bottom)
         .x_label_area_size(bottom)
         .y_label_area_size(left)
-        .build_cartesian_2d(a0..a0 + m.width, b0..b0 + m.width)
+        .build_cartesian_2d(a0..a0 + wa, b0..b0 + wb)
         .map_err(|e| e.to_string())?;
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc(names[m.plane[0]])
         .y_desc(names[m.plane[1]])
-        .x_label_formatter(&|v| tick(*v, m.width))
-        .y_label_formatter(&|v| tick(*v, m.width))
+        .x_labels((nx as usize / 60).clamp(2, 12))
+        .y_labels((ny as usize / 45).clamp(2, 12))
+        .x_label_formatter(&|v| tick(*v, wa))
+        .y_label_formatter(&|v| tick(*v, wb))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(|e| e.to_string())?;
     let (xr, yr) = chart.plotting_area().get_pixel_range();
     let (pw, ph) = ((xr.end - xr.start) as f64, (yr.end - yr.start) as f64);
-    let cells = m.n as f64;
     for py in yr.clone() {
-        let row = (((yr.end - 1 - py) as f64 + 0.5) / ph * cells) as usize;
+        let row = (((yr.end - 1 - py) as f64 + 0.5) / ph * m.ny as f64) as usize;
         for px in xr.clone() {
-            let col = (((px - xr.start) as f64 + 0.5) / pw * cells) as usize;
-            let v = m.values[row.min(m.n - 1) * m.n + col.min(m.n - 1)];
+            let col = (((px - xr.start) as f64 + 0.5) / pw * m.nx as f64) as usize;
+            let v = m.values[row.min(m.ny - 1) * m.nx + col.min(m.nx - 1)];
             let c = if v.is_nan() {
                 NO_DATA
             } else {
@@ -215,7 +220,7 @@ where
     }
     // The horizon: segments with both ends inside the view.
     let inside = |p: &[f64; 2]| {
-        p[0] >= a0 && p[0] <= a0 + m.width && p[1] >= b0 && p[1] <= b0 + m.width
+        p[0] >= a0 && p[0] <= a0 + wa && p[1] >= b0 && p[1] <= b0 + wb
     };
     for seg in m.horizon.windows(2) {
         if inside(&seg[0]) && inside(&seg[1]) {
@@ -231,7 +236,7 @@ where
         root.draw_text(
             "white line: event horizon",
             &("sans-serif", 13).into_font().color(&BLACK),
-            (left as i32, (top + n + bottom - 16) as i32),
+            (left as i32, (full_h - 16) as i32),
         )
         .map_err(|e| e.to_string())?;
     }

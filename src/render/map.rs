@@ -132,19 +132,20 @@ pub(crate) struct MapParticles {
     pub(crate) weight: Vec<f64>,
 }
 
-/// The pixel grid: `n` x `n` pixels covering [a0, a0 + width) x [b0, b0 + width), row 0 at
-/// the lowest b.
+/// The pixel grid: `nx` x `ny` square pixels of side `dp` covering
+/// [a0, a0 + nx dp) x [b0, b0 + ny dp), row 0 at the lowest b.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Grid {
     pub(crate) a0: f64,
     pub(crate) b0: f64,
-    pub(crate) width: f64,
-    pub(crate) n: usize,
+    pub(crate) dp: f64,
+    pub(crate) nx: usize,
+    pub(crate) ny: usize,
     /// The plane's coordinate along the line of sight (slices).
     pub(crate) c0: f64,
 }
 
-/// Values of a map: row-major, `grid.n` rows of `grid.n` pixels, row 0 at the lowest b.
+/// Values of a map: row-major, `grid.ny` rows of `grid.nx` pixels, row 0 at the lowest b.
 /// `average` divides each pixel's weighted sum by its sum of nu Y (baryon-weighted
 /// projection); pixels that no particle reaches are then NaN (no data).
 pub(crate) fn interpolate(
@@ -154,18 +155,17 @@ pub(crate) fn interpolate(
     sampling: Sampling,
     average: bool,
 ) -> Vec<f64> {
-    let n = grid.n;
-    let dp = grid.width / n as f64;
+    let (nx, ny, dp) = (grid.nx, grid.ny, grid.dp);
     // Each particle is listed on the rows its support reaches (and, for slices, only if the
     // plane cuts its support); the lists are built in particle order.
-    let mut rows: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut rows: Vec<Vec<u32>> = vec![Vec::new(); ny];
     for j in 0..p.a.len() {
         let r = tables.support * p.h[j];
         if sampling == Sampling::Slice && (p.c[j] - grid.c0).abs() >= r {
             continue;
         }
         let lo = ((p.b[j] - r - grid.b0) / dp - 0.5).ceil().max(0.0);
-        let hi = ((p.b[j] + r - grid.b0) / dp - 0.5).floor().min(n as f64 - 1.0);
+        let hi = ((p.b[j] + r - grid.b0) / dp - 0.5).floor().min(ny as f64 - 1.0);
         if !(lo <= hi) {
             continue;
         }
@@ -173,13 +173,13 @@ pub(crate) fn interpolate(
             rows[row].push(j as u32);
         }
     }
-    let mut out = vec![0.0; n * n];
-    out.par_chunks_mut(n)
+    let mut out = vec![0.0; nx * ny];
+    out.par_chunks_mut(nx)
         .zip(rows.par_iter())
         .enumerate()
         .for_each(|(row, (line, list))| {
             let bp = grid.b0 + (row as f64 + 0.5) * dp;
-            let mut norm = vec![0.0; n];
+            let mut norm = vec![0.0; nx];
             for &j in list {
                 let j = j as usize;
                 let r = tables.support * p.h[j];
@@ -197,7 +197,7 @@ pub(crate) fn interpolate(
                 let lo = ((p.a[j] - half - grid.a0) / dp - 0.5).ceil().max(0.0);
                 let hi = ((p.a[j] + half - grid.a0) / dp - 0.5)
                     .floor()
-                    .min(n as f64 - 1.0);
+                    .min(nx as f64 - 1.0);
                 if !(lo <= hi) {
                     continue;
                 }

@@ -134,14 +134,16 @@ pub struct RenderOptions {
     pub axis: usize,
     /// Projection (default in 3D) or slice.
     pub mode: Mode,
-    /// Side of the square image in code units (default: the particles' larger extent in the
-    /// image plane).
+    /// Horizontal extent of the view in code units (default: the particles' extent along
+    /// that axis, or the domain's along a periodic axis).
     pub width: Option<f64>,
+    /// Vertical extent (default: `width` if that is given, else the extent as for `width`).
+    pub height: Option<f64>,
     /// Centre of the image (default: the centre of the particles' bounding box).
     pub centre: Option<[f64; 3]>,
     /// Position of the slice along the axis (default: the centre's coordinate).
     pub at: Option<f64>,
-    /// Pixels along each side of the map (default 512).
+    /// Pixels along the longer side of the map (default 512; pixels are square).
     pub resolution: usize,
     /// Colour scale (default auto).
     pub scale: Scale,
@@ -154,6 +156,7 @@ impl Default for RenderOptions {
             axis: 2,
             mode: Mode::Projection,
             width: None,
+            height: None,
             centre: None,
             at: None,
             resolution: 512,
@@ -199,17 +202,20 @@ fn bad(key: &'static str, value: impl ToString, requirement: impl Into<String>) 
     }
 }
 
-/// A computed map: `n` x `n` values, row-major, row 0 at the lowest vertical coordinate.
+/// A computed map: `ny` rows of `nx` values, row-major, row 0 at the lowest vertical
+/// coordinate; square pixels.
 #[derive(Clone, Debug)]
 pub struct Map {
     /// Pixel values (NaN where a weighted projection has no particle).
     pub values: Vec<f64>,
-    /// Pixels per side.
-    pub n: usize,
+    /// Pixels along the horizontal axis.
+    pub nx: usize,
+    /// Pixels along the vertical axis.
+    pub ny: usize,
     /// Lower-left corner in the image plane (horizontal, vertical coordinate).
     pub corner: [f64; 2],
-    /// Side length in code units.
-    pub width: f64,
+    /// Side of a pixel in code units.
+    pub pixel: f64,
     /// Axis indices of the horizontal and vertical image coordinates.
     pub plane: [usize; 2],
     /// The line of sight or slice normal.
@@ -363,10 +369,12 @@ pub fn map(snap: &Snapshot, opts: &RenderOptions) -> Result<Map, RenderError> {
             "a 2D snapshot is drawn in its own (x, y) plane: use axis z",
         ));
     }
-    if let Some(w) = opts.width
-        && !(w > 0.0 && w.is_finite())
-    {
-        return Err(bad("width", w, "must be positive and finite"));
+    for (key, v) in [("width", opts.width), ("height", opts.height)] {
+        if let Some(w) = v
+            && !(w > 0.0 && w.is_finite())
+        {
+            return Err(bad(key, w, "must be positive and finite"));
+        }
     }
     if let Some(c) = opts.centre
         && !c.iter().all(|v| v.is_finite())
@@ -404,7 +412,7 @@ pub fn map(snap: &Snapshot, opts: &RenderOptions) -> Result<Map, RenderError> {
     } else {
         Sampling::Slice
     };
-    // Bounding box of the particles.
+    // The view by default: the particles' bounding box, the domain along periodic axes.
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for x in &snap.x {
@@ -413,18 +421,31 @@ pub fn map(snap: &Snapshot, opts: &RenderOptions) -> Result<Map, RenderError> {
             hi[d] = hi[d].max(x[d]);
         }
     }
+    for d in 0..dim {
+        if scene.domain.periodic.get(d).copied().unwrap_or(false)
+            && let (Some(&l), Some(&u)) = (scene.domain.lo.get(d), scene.domain.hi.get(d))
+        {
+            (lo[d], hi[d]) = (l, u);
+        }
+    }
     let centre = opts
         .centre
         .unwrap_or([0, 1, 2].map(|d| 0.5 * (lo[d] + hi[d])));
-    let width = opts.width.unwrap_or_else(|| {
-        let w = (hi[plane[0]] - lo[plane[0]]).max(hi[plane[1]] - lo[plane[1]]);
-        if w > 0.0 {
-            w
-        } else {
-            // A single particle or a line: a few smoothing lengths around it.
-            4.0 * snap.h.iter().cloned().fold(0.0, f64::max) * kernel_support(scene.kernel.kind)
-        }
-    });
+    // A single particle or a line of them: a few support radii around it.
+    let least = 4.0 * snap.h.iter().cloned().fold(0.0, f64::max) * kernel_support(scene.kernel.kind);
+    let extent = |d: usize| {
+        let e = hi[d] - lo[d];
+        if e > 0.0 { e } else { least }
+    };
+    let (width, height) = match (opts.width, opts.height) {
+        (Some(w), Some(h)) => (w, h),
+        (Some(w), None) => (w, w),
+        (None, Some(h)) => (extent(plane[0]), h),
+        (None, None) => (extent(plane[0]), extent(plane[1])),
+    };
+    let pixel = width.max(height) / opts.resolution as f64;
+    let nx = ((width / pixel).round() as usize).max(1);
+    let ny = ((height / pixel).round() as usize).max(1);
     let at = opts.at.unwrap_or(if dim == 2 { 0.0 } else { centre[axis] });
     let field_values = opts.field.values(snap);
     let density = opts.field == Field::ComputingDensity;
@@ -481,10 +502,11 @@ pub fn map(snap: &Snapshot, opts: &RenderOptions) -> Result<Map, RenderError> {
         }
     }
     let grid = Grid {
-        a0: centre[plane[0]] - 0.5 * width,
-        b0: centre[plane[1]] - 0.5 * width,
-        width,
-        n: opts.resolution,
+        a0: centre[plane[0]] - 0.5 * nx as f64 * pixel,
+        b0: centre[plane[1]] - 0.5 * ny as f64 * pixel,
+        dp: pixel,
+        nx,
+        ny,
         c0: at,
     };
     let average = !density && sampling == Sampling::Projection;
@@ -511,9 +533,10 @@ pub fn map(snap: &Snapshot, opts: &RenderOptions) -> Result<Map, RenderError> {
     };
     Ok(Map {
         values,
-        n: opts.resolution,
+        nx,
+        ny,
         corner: [grid.a0, grid.b0],
-        width,
+        pixel,
         plane,
         axis,
         at,
@@ -642,4 +665,60 @@ pub(crate) fn finite_range(v: &[f64]) -> (f64, f64) {
 /// default options (1D profile; 2D map of N; 3D column density along z).
 pub fn render_beside(snapshot: &Snapshot, h5: &Path) -> Result<Rendered, RenderError> {
     render(snapshot, &RenderOptions::default(), &h5.with_extension("png"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn extent(outline: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in outline {
+            for d in 0..2 {
+                lo[d] = lo[d].min(p[d]);
+                hi[d] = hi[d].max(p[d]);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// The Kerr horizon in Kerr-Schild (and Boyer-Lindquist Cartesian) coordinates is the
+    /// spheroid (x^2 + y^2) / (r_+^2 + a^2) + z^2 / r_+^2 = 1: seen along z a circle of radius
+    /// sqrt(r_+^2 + a^2), cut along x an ellipse with that semi-axis in y and r_+ in z.
+    /// The outline is bisected to round-off; its extremes lie on the 720 rays (the
+    /// semi-axes are rays 0, 180, 360 and 540 exactly).
+    #[test]
+    fn the_horizon_outline_is_the_kerr_spheroid() {
+        let (m, a) = (1.0f64, 0.9f64);
+        let r_p = m + (m * m - a * a).sqrt();
+        let eq = (r_p * r_p + a * a).sqrt();
+        for spec in [
+            SpacetimeSpec::KerrSchild { mass: m, spin: a },
+            SpacetimeSpec::KerrBoyerLindquist { mass: m, spin: a },
+        ] {
+            let (lo, hi) = extent(&horizon_outline(&spec, [0, 1], 2, 0.0));
+            for v in [hi[0], hi[1], -lo[0], -lo[1]] {
+                assert!((v / eq - 1.0).abs() < 1e-12, "{v} against {eq}");
+            }
+            let (lo, hi) = extent(&horizon_outline(&spec, [1, 2], 0, 0.0));
+            assert!((hi[0] / eq - 1.0).abs() < 1e-12 && (lo[0] / eq + 1.0).abs() < 1e-12);
+            assert!((hi[1] / r_p - 1.0).abs() < 1e-12 && (lo[1] / r_p + 1.0).abs() < 1e-12);
+            // A slice above the horizon has no outline; one through it a smaller circle.
+            assert!(horizon_outline(&spec, [0, 1], 2, 1.01 * r_p).is_empty());
+            let z = 0.5 * r_p;
+            let (_, hi) = extent(&horizon_outline(&spec, [0, 1], 2, z));
+            let expect = (eq * eq * (1.0 - z * z / (r_p * r_p))).sqrt();
+            assert!((hi[0] / expect - 1.0).abs() < 1e-12, "{} against {expect}", hi[0]);
+        }
+        // Isotropic Schwarzschild: a sphere of radius M / 2.
+        let (lo, hi) = extent(&horizon_outline(
+            &SpacetimeSpec::SchwarzschildIsotropic { mass: 2.0 },
+            [2, 0],
+            1,
+            0.0,
+        ));
+        assert!((hi[0] - 1.0).abs() < 1e-12 && (lo[1] + 1.0).abs() < 1e-12);
+        assert!(horizon_outline(&SpacetimeSpec::Minkowski, [0, 1], 2, 0.0).is_empty());
+    }
 }
