@@ -170,5 +170,7 @@ pub fn preflight(scene: &Scene, file: &str) -> Result<Estimate, RunError> {
         est.bytes = est.particles * FLUID_BYTES_PER_PARTICLE as f64;
     }
     check_size(file, &est, available_memory())?;
+    // Listed particles and orbits are checked against the spacetime as the run would.
+    crate::run::check_geodesics(scene).map_err(|e| RunError::Input(format!("{file}: {e}")))?;
     Ok(est)
 }

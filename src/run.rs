@@ -704,6 +704,89 @@ fn fluid_snapshot<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: u
     }
 }
 
+/// The initial state of listed geodesics and circular/eccentric orbits, each checked against
+/// the spacetime (inside a horizon, not timelike, no finite energy); errors name the scene
+/// entry (`particles.list[i]`, `particles.orbits[i]`).
+fn geodesic_start<M: Metric>(
+    metric: &M,
+    scene: &Scene,
+    list: &[grsph_io::scene::GeodesicSpec],
+    orbits: &[grsph_io::scene::OrbitSpec],
+) -> Result<Start, RunError> {
+    let mut xs: Vec<([f64; 3], [f64; 3])> = list.iter().map(|g| (g.x, g.u)).collect();
+    for (i, o) in orbits.iter().enumerate() {
+        xs.push(
+            orbit_initial(&scene.spacetime, metric, o.radius, o.sense, o.omega_factor)
+                .map_err(|e| RunError::Setup(format!("particles.orbits[{i}]: {e}")))?,
+        );
+    }
+    let n = xs.len();
+    let mut state = State::zeros(n);
+    for (a, (x, u)) in xs.iter().enumerate() {
+        // Errors name the scene entry the particle comes from.
+        let key = if a < list.len() {
+            format!("particles.list[{a}]")
+        } else {
+            format!("particles.orbits[{}]", a - list.len())
+        };
+        let ev = [0.0, x[0], x[1], x[2]];
+        check_particle(metric, &ev, a)
+            .map_err(|e| RunError::Setup(format!("{key}: {e}")))?;
+        for k in 0..3 {
+            state.x[k][a] = x[k];
+            state.s_dn[k][a] = u[k];
+        }
+        state.e[a] = dust_energy(metric, &ev, u);
+        if !state.e[a].is_finite() {
+            return Err(RunError::Setup(format!(
+                "{key}: u = {u:?} gives no finite energy at x = {x:?} (e = {})",
+                state.e[a]
+            )));
+        }
+    }
+    Ok(Start {
+        t: 0.0,
+        step: 0,
+        state,
+        nu: vec![1.0; n],
+        ids: (0..n as u64).collect(),
+        guesses: None,
+    })
+}
+
+/// Checks a dust scene's listed particles and orbits against its spacetime without running
+/// it (`grsph check`): the same errors as the run's set-up.
+pub fn check_geodesics(scene: &Scene) -> Result<(), RunError> {
+    let ParticlesSpec::Geodesics { list, orbits } = &scene.particles else {
+        return Ok(());
+    };
+    match scene.spacetime {
+        SpacetimeSpec::Minkowski => geodesic_start(&Minkowski, scene, list, orbits),
+        SpacetimeSpec::Flrw { t0, exponent } => {
+            geodesic_start(&Flrw::new(t0, exponent).map_err(param)?, scene, list, orbits)
+        }
+        SpacetimeSpec::SchwarzschildIsotropic { mass } => geodesic_start(
+            &SchwarzschildIsotropic::new(mass).map_err(param)?,
+            scene,
+            list,
+            orbits,
+        ),
+        SpacetimeSpec::KerrSchild { mass, spin } => geodesic_start(
+            &KerrSchild::new(mass, spin).map_err(param)?,
+            scene,
+            list,
+            orbits,
+        ),
+        SpacetimeSpec::KerrBoyerLindquist { mass, spin } => geodesic_start(
+            &KerrBoyerLindquist::new(mass, spin).map_err(param)?,
+            scene,
+            list,
+            orbits,
+        ),
+    }
+    .map(|_| ())
+}
+
 /// Dust: geodesic motion only, no neighbour search and no pair loop.
 fn run_dust<M: Metric>(
     metric: M,
@@ -717,47 +800,7 @@ fn run_dust<M: Metric>(
     };
     let start = match &scene.particles {
         ParticlesSpec::FromSnapshot { path } => from_snapshot(scene, path)?,
-        ParticlesSpec::Geodesics { list, orbits } => {
-            let mut xs: Vec<([f64; 3], [f64; 3])> = list.iter().map(|g| (g.x, g.u)).collect();
-            for (i, o) in orbits.iter().enumerate() {
-                xs.push(
-                    orbit_initial(&scene.spacetime, &metric, o.radius, o.sense, o.omega_factor)
-                        .map_err(|e| RunError::Setup(format!("particles.orbits[{i}]: {e}")))?,
-                );
-            }
-            let n = xs.len();
-            let mut state = State::zeros(n);
-            for (a, (x, u)) in xs.iter().enumerate() {
-                // Errors name the scene entry the particle comes from.
-                let key = if a < list.len() {
-                    format!("particles.list[{a}]")
-                } else {
-                    format!("particles.orbits[{}]", a - list.len())
-                };
-                let ev = [0.0, x[0], x[1], x[2]];
-                check_particle(&metric, &ev, a)
-                    .map_err(|e| RunError::Setup(format!("{key}: {e}")))?;
-                for k in 0..3 {
-                    state.x[k][a] = x[k];
-                    state.s_dn[k][a] = u[k];
-                }
-                state.e[a] = dust_energy(&metric, &ev, u);
-                if !state.e[a].is_finite() {
-                    return Err(RunError::Setup(format!(
-                        "{key}: u = {u:?} gives no finite energy at x = {x:?} (e = {})",
-                        state.e[a]
-                    )));
-                }
-            }
-            Start {
-                t: 0.0,
-                step: 0,
-                state,
-                nu: vec![1.0; n],
-                ids: (0..n as u64).collect(),
-                guesses: None,
-            }
-        }
+        ParticlesSpec::Geodesics { list, orbits } => geodesic_start(&metric, scene, list, orbits)?,
         _ => unreachable!("validated: dust needs geodesics or a snapshot"),
     };
     let mut sys = Geodesics { metric };
