@@ -325,7 +325,11 @@ fn render_options(
         "auto" => Scale::Auto,
         "log" => Scale::Log,
         "linear" => Scale::Linear,
-        _ => return Err(format!("--scale = {scale:?} is unknown; choose auto, log or linear")),
+        _ => {
+            return Err(format!(
+                "--scale = {scale:?} is unknown; choose auto, log or linear"
+            ));
+        }
     };
     let centre = match centre {
         None => None,

@@ -730,8 +730,7 @@ fn geodesic_start<M: Metric>(
             format!("particles.orbits[{}]", a - list.len())
         };
         let ev = [0.0, x[0], x[1], x[2]];
-        check_particle(metric, &ev, a)
-            .map_err(|e| RunError::Setup(format!("{key}: {e}")))?;
+        check_particle(metric, &ev, a).map_err(|e| RunError::Setup(format!("{key}: {e}")))?;
         for k in 0..3 {
             state.x[k][a] = x[k];
             state.s_dn[k][a] = u[k];
@@ -762,9 +761,12 @@ pub fn check_geodesics(scene: &Scene) -> Result<(), RunError> {
     };
     match scene.spacetime {
         SpacetimeSpec::Minkowski => geodesic_start(&Minkowski, scene, list, orbits),
-        SpacetimeSpec::Flrw { t0, exponent } => {
-            geodesic_start(&Flrw::new(t0, exponent).map_err(param)?, scene, list, orbits)
-        }
+        SpacetimeSpec::Flrw { t0, exponent } => geodesic_start(
+            &Flrw::new(t0, exponent).map_err(param)?,
+            scene,
+            list,
+            orbits,
+        ),
         SpacetimeSpec::SchwarzschildIsotropic { mass } => geodesic_start(
             &SchwarzschildIsotropic::new(mass).map_err(param)?,
             scene,

@@ -86,7 +86,10 @@ fn the_projection_of_a_uniform_box_is_its_column_density() {
     // sum(nu) / area exactly, up to the tabulated kernel's interpolation error (1e-6).
     let known: f64 = snap.nu.iter().sum::<f64>() / 1.0;
     let mean = m.values.iter().sum::<f64>() / m.values.len() as f64;
-    assert!((mean / known - 1.0).abs() < 1e-6, "mean {mean} against {known}");
+    assert!(
+        (mean / known - 1.0).abs() < 1e-6,
+        "mean {mean} against {known}"
+    );
     // The set-up calibrates nu so that the kernel sum N is the state's n = 2, and on a cubic
     // lattice that sum is nu / dx^3 times the lattice sum of W dx^3 (0.08% above 1 for M4 at
     // h = 1.2 dx): so sum(nu) / area = 2 L / lattice sum, computed here independently.
@@ -186,7 +189,11 @@ fn maps_do_not_depend_on_the_thread_count() {
             .install(|| map(&snap, &opts).unwrap().values)
     };
     let (one, two) = (on(1), on(2));
-    assert!(one.iter().zip(&two).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(
+        one.iter()
+            .zip(&two)
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    );
 }
 
 #[test]
@@ -228,12 +235,24 @@ fn the_command_line_renders_and_names_bad_flags() {
     let s = run_scene(BOX, &d, Some(0));
     let exe = env!("CARGO_BIN_EXE_grsph");
     let out = Command::new(exe)
-        .args(["render", s.snapshots[0].to_str().unwrap(), "--resolution", "64"])
+        .args([
+            "render",
+            s.snapshots[0].to_str().unwrap(),
+            "--resolution",
+            "64",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let png = s.snapshots[0].with_extension("png");
-    assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), png.to_str().unwrap());
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        png.to_str().unwrap()
+    );
     // A 64 x 64 map in margins (title, axes, a colour bar at least 200 pixels tall).
     assert_eq!(png_size(&png), (560, 70 + 200 + 55));
     for (flag, value, expect) in [
@@ -286,12 +305,16 @@ fn dust_and_1d_maps_are_refused_with_the_reason() {
     let d = dir("dust");
     let s = run_scene(text, &d, Some(0));
     let snap = Snapshot::read(&s.snapshots[0]).unwrap();
-    let e = map(&snap, &RenderOptions::default()).unwrap_err().to_string();
+    let e = map(&snap, &RenderOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("dust"), "{e}");
     let text = grsph::scenes::builtin("marti_mueller_1").unwrap();
     let d = dir("mm1-map");
     let s = run_scene(text, &d, Some(0));
     let snap = Snapshot::read(&s.snapshots[0]).unwrap();
-    let e = map(&snap, &RenderOptions::default()).unwrap_err().to_string();
+    let e = map(&snap, &RenderOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("1D"), "{e}");
 }

@@ -297,8 +297,13 @@ fn dust_set_up_errors_name_the_scene_entry() {
         "{e}"
     );
     let bad_orbit = dust(ok, 2.0, "");
-    let e = preflight(&scene(&bad_orbit), "g.toml").unwrap_err().to_string();
-    assert!(e.contains("particles.orbits[0]") && e.contains("not timelike"), "{e}");
+    let e = preflight(&scene(&bad_orbit), "g.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("particles.orbits[0]") && e.contains("not timelike"),
+        "{e}"
+    );
     assert!(preflight(&scene(&dust(ok, 6.0, "")), "g.toml").is_ok());
     // Inside the photon orbit (r = 2.35 M for a = 0.5) no circular orbit is timelike.
     let text = dust(ok, 2.0, "");

@@ -12,12 +12,8 @@ pub fn init_fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         // Registration only fails for invalid font bytes, impossible for the bundled font.
-        if plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        )
-        .is_err()
+        if plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+            .is_err()
         {
             eprintln!("grsph: warning: could not register the DejaVu font; plots may lack text");
         }
@@ -156,7 +152,10 @@ pub(crate) fn map(m: &Map, title: &str, log: bool, path: &Path) -> Result<(), Re
     // The plotting area is the map's resolution; margins hold the title, axes and colour bar
     // (a bar at least 200 pixels tall, and room for the title above a narrow map).
     let (left, top, bottom, right) = (80u32, 70u32, 55u32, 150u32);
-    let (w, h) = ((left + nx + 20 + right).max(560), top + ny.max(200) + bottom);
+    let (w, h) = (
+        (left + nx + 20 + right).max(560),
+        top + ny.max(200) + bottom,
+    );
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
@@ -204,11 +203,11 @@ where
         .draw()
         .map_err(|e| e.to_string())?;
     let (xr, yr) = chart.plotting_area().get_pixel_range();
-    let (pw, ph) = ((xr.end - xr.start) as f64, (yr.end - yr.start) as f64);
+    let (pw, ph) = (f64::from(xr.end - xr.start), f64::from(yr.end - yr.start));
     for py in yr.clone() {
-        let row = (((yr.end - 1 - py) as f64 + 0.5) / ph * m.ny as f64) as usize;
+        let row = ((f64::from(yr.end - 1 - py) + 0.5) / ph * m.ny as f64) as usize;
         for px in xr.clone() {
-            let col = (((px - xr.start) as f64 + 0.5) / pw * m.nx as f64) as usize;
+            let col = ((f64::from(px - xr.start) + 0.5) / pw * m.nx as f64) as usize;
             let v = m.values[row.min(m.ny - 1) * m.nx + col.min(m.nx - 1)];
             let c = if v.is_nan() {
                 NO_DATA
@@ -219,9 +218,7 @@ where
         }
     }
     // The horizon: segments with both ends inside the view.
-    let inside = |p: &[f64; 2]| {
-        p[0] >= a0 && p[0] <= a0 + wa && p[1] >= b0 && p[1] <= b0 + wb
-    };
+    let inside = |p: &[f64; 2]| p[0] >= a0 && p[0] <= a0 + wa && p[1] >= b0 && p[1] <= b0 + wb;
     for seg in m.horizon.windows(2) {
         if inside(&seg[0]) && inside(&seg[1]) {
             chart
@@ -259,9 +256,9 @@ where
                 .map_err(|e| e.to_string())?;
             let (bx, by) = bar.plotting_area().get_pixel_range();
             let (bar_x0, _) = bar_area.get_base_pixel();
-            let bh = (by.end - by.start) as f64;
+            let bh = f64::from(by.end - by.start);
             for py in by.clone() {
-                let t = ((by.end - 1 - py) as f64 + 0.5) / bh;
+                let t = (f64::from(by.end - 1 - py) + 0.5) / bh;
                 for px in bx.clone() {
                     bar_area
                         .draw_pixel((px - bar_x0, py), &colour(t))
@@ -322,7 +319,7 @@ where
     let pad = 0.02 * (x1 - x0).max(1e-12);
     let (x0, x1) = (x0 - pad, x1 + pad);
     let exact_x: Vec<f64> = (0..=2000)
-        .map(|i| x0 + (x1 - x0) * i as f64 / 2000.0)
+        .map(|i| x0 + (x1 - x0) * f64::from(i) / 2000.0)
         .collect();
     let columns: [(&str, Vec<f64>); 3] = [
         ("n", snap.n.clone()),
@@ -334,7 +331,11 @@ where
             Some(f) => exact_x.iter().map(|&x| (x, f(x)[k])).collect(),
             None => Vec::new(),
         };
-        let all: Vec<f64> = ys.iter().copied().chain(curve.iter().map(|c| c.1)).collect();
+        let all: Vec<f64> = ys
+            .iter()
+            .copied()
+            .chain(curve.iter().map(|c| c.1))
+            .collect();
         let (y0, y1) = finite_range(&all);
         if y0.is_nan() {
             return Err(format!("no finite value of {label} to plot"));

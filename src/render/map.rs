@@ -99,10 +99,10 @@ fn line_of_sight<K: Kernel>(k: &K, q: f64) -> f64 {
     ];
     let s_max = (K::SUPPORT * K::SUPPORT - q * q).max(0.0).sqrt();
     let panels = 64;
-    let dz = s_max / panels as f64;
+    let dz = s_max / f64::from(panels);
     let mut sum = 0.0;
     for p in 0..panels {
-        let mid = (p as f64 + 0.5) * dz;
+        let mid = (f64::from(p) + 0.5) * dz;
         for (x, wt) in X.iter().zip(WT) {
             let s = mid + 0.5 * dz * x;
             sum += wt * 0.5 * dz * k.w::<3>((q * q + s * s).sqrt(), 1.0);
@@ -165,7 +165,9 @@ pub(crate) fn interpolate(
             continue;
         }
         let lo = ((p.b[j] - r - grid.b0) / dp - 0.5).ceil().max(0.0);
-        let hi = ((p.b[j] + r - grid.b0) / dp - 0.5).floor().min(ny as f64 - 1.0);
+        let hi = ((p.b[j] + r - grid.b0) / dp - 0.5)
+            .floor()
+            .min(ny as f64 - 1.0);
         if !(lo <= hi) {
             continue;
         }
@@ -233,17 +235,17 @@ mod tests {
         fn check<K: Kernel>() {
             let t = KernelTables::new::<K>(3);
             let m = 20_000;
-            let dq = t.support / m as f64;
+            let dq = t.support / f64::from(m);
             let total: f64 = (0..m)
                 .map(|i| {
-                    let q = (i as f64 + 0.5) * dq;
+                    let q = (f64::from(i) + 0.5) * dq;
                     2.0 * std::f64::consts::PI * q * t.y(q, 1.0) * dq
                 })
                 .sum();
             assert!((total - 1.0).abs() < 1e-6, "{}: {total}", K::NAME);
             // Y(0) is twice the integral of W along a radius: checked against a direct sum.
             let direct: f64 = (0..m)
-                .map(|i| 2.0 * K::default().w::<3>((i as f64 + 0.5) * dq, 1.0) * dq)
+                .map(|i| 2.0 * K::default().w::<3>((f64::from(i) + 0.5) * dq, 1.0) * dq)
                 .sum();
             assert!((t.y(0.0, 1.0) / direct - 1.0).abs() < 1e-6, "{}", K::NAME);
         }
@@ -257,7 +259,7 @@ mod tests {
     fn tables_match_the_kernel() {
         let t = KernelTables::new::<QuinticSpline>(2);
         for i in 0..300 {
-            let r = 0.01 * i as f64 * 1.3;
+            let r = 0.01 * f64::from(i) * 1.3;
             let exact = QuinticSpline.w::<2>(r, 1.3);
             assert!((t.w(r, 1.3) - exact).abs() <= 1e-6 * QuinticSpline.w::<2>(0.0, 1.3));
         }

@@ -282,9 +282,12 @@ fn spacetime_label(s: &SpacetimeSpec) -> String {
     }
 }
 
+/// A metric's radial coordinate of a spatial point.
+type Radius = Box<dyn Fn(&[f64; 3]) -> f64>;
+
 /// The metric's radial coordinate and horizon radius, for spacetimes with a horizon.
-fn horizon_of(s: &SpacetimeSpec) -> Option<(Box<dyn Fn(&[f64; 3]) -> f64>, f64)> {
-    fn boxed<M: Metric + 'static>(m: M) -> Option<(Box<dyn Fn(&[f64; 3]) -> f64>, f64)> {
+fn horizon_of(s: &SpacetimeSpec) -> Option<(Radius, f64)> {
+    fn boxed<M: Metric + 'static>(m: M) -> Option<(Radius, f64)> {
         let r_h = m.horizon()?.radius;
         Some((Box::new(move |x: &[f64; 3]| m.radial_coordinate(x)), r_h))
     }
@@ -292,7 +295,9 @@ fn horizon_of(s: &SpacetimeSpec) -> Option<(Box<dyn Fn(&[f64; 3]) -> f64>, f64)>
         SpacetimeSpec::SchwarzschildIsotropic { mass } => {
             SchwarzschildIsotropic::new(mass).ok().and_then(boxed)
         }
-        SpacetimeSpec::KerrSchild { mass, spin } => KerrSchild::new(mass, spin).ok().and_then(boxed),
+        SpacetimeSpec::KerrSchild { mass, spin } => {
+            KerrSchild::new(mass, spin).ok().and_then(boxed)
+        }
         SpacetimeSpec::KerrBoyerLindquist { mass, spin } => {
             KerrBoyerLindquist::new(mass, spin).ok().and_then(boxed)
         }
@@ -320,7 +325,7 @@ fn horizon_outline(s: &SpacetimeSpec, plane: [usize; 2], axis: usize, at: f64) -
     }
     let mut outline = Vec::with_capacity(721);
     for k in 0..=720 {
-        let phi = std::f64::consts::TAU * k as f64 / 720.0;
+        let phi = std::f64::consts::TAU * f64::from(k) / 720.0;
         let (c, sn) = (phi.cos(), phi.sin());
         // The radial coordinate grows outwards along every ray; bracket, then bisect.
         let (mut lo, mut hi) = (0.0, r_h.max(1e-300));
@@ -350,7 +355,9 @@ pub fn map(snap: &Snapshot, opts: &RenderOptions) -> Result<Map, RenderError> {
         )));
     }
     if snap.is_empty() {
-        return Err(RenderError::Snapshot("the snapshot has no particles".into()));
+        return Err(RenderError::Snapshot(
+            "the snapshot has no particles".into(),
+        ));
     }
     if !(1..=MAX_RESOLUTION).contains(&opts.resolution) {
         return Err(bad(
@@ -432,7 +439,8 @@ pub fn map(snap: &Snapshot, opts: &RenderOptions) -> Result<Map, RenderError> {
         .centre
         .unwrap_or([0, 1, 2].map(|d| 0.5 * (lo[d] + hi[d])));
     // A single particle or a line of them: a few support radii around it.
-    let least = 4.0 * snap.h.iter().cloned().fold(0.0, f64::max) * kernel_support(scene.kernel.kind);
+    let least =
+        4.0 * snap.h.iter().cloned().fold(0.0, f64::max) * kernel_support(scene.kernel.kind);
     let extent = |d: usize| {
         let e = hi[d] - lo[d];
         if e > 0.0 { e } else { least }
@@ -575,13 +583,16 @@ pub(crate) fn short(v: f64) -> String {
 /// The exact solution overlaid on a 1D profile: Riemann problems (shock tubes, wall shocks) on
 /// Minkowski with the ideal-gas EOS, sampled at the snapshot's time.
 fn exact_profile(scene: &Scene, t: f64) -> Option<Box<dyn Fn(f64) -> [f64; 3]>> {
-    let (ParticlesSpec::Riemann {
-        interface,
-        left,
-        right,
-        ..
-    }, SpacetimeSpec::Minkowski, EosSpec::IdealGas { gamma }) =
-        (&scene.particles, &scene.spacetime, &scene.eos)
+    let (
+        ParticlesSpec::Riemann {
+            interface,
+            left,
+            right,
+            ..
+        },
+        SpacetimeSpec::Minkowski,
+        EosSpec::IdealGas { gamma },
+    ) = (&scene.particles, &scene.spacetime, &scene.eos)
     else {
         return None;
     };
@@ -607,11 +618,7 @@ fn exact_profile(scene: &Scene, t: f64) -> Option<Box<dyn Fn(f64) -> [f64; 3]>> 
 
 /// Draws `snap` into the PNG `path`: a map (2D, 3D) or a profile plot (1D). The file is
 /// written to a temporary name and renamed, so an existing picture is replaced whole.
-pub fn render(
-    snap: &Snapshot,
-    opts: &RenderOptions,
-    path: &Path,
-) -> Result<Rendered, RenderError> {
+pub fn render(snap: &Snapshot, opts: &RenderOptions, path: &Path) -> Result<Rendered, RenderError> {
     let scene = scene_of(snap)?;
     let title = format!(
         "{}: t = {}, {}",
@@ -621,7 +628,9 @@ pub fn render(
     );
     if snap.dimension == 1 {
         if snap.is_empty() {
-            return Err(RenderError::Snapshot("the snapshot has no particles".into()));
+            return Err(RenderError::Snapshot(
+                "the snapshot has no particles".into(),
+            ));
         }
         let exact = exact_profile(&scene, snap.time);
         figure::profile(snap, &title, exact.as_deref(), path)?;
@@ -664,7 +673,11 @@ pub(crate) fn finite_range(v: &[f64]) -> (f64, f64) {
 /// The picture a run writes beside `snapshot_NNNNN.h5`: `snapshot_NNNNN.png`, drawn with the
 /// default options (1D profile; 2D map of N; 3D column density along z).
 pub fn render_beside(snapshot: &Snapshot, h5: &Path) -> Result<Rendered, RenderError> {
-    render(snapshot, &RenderOptions::default(), &h5.with_extension("png"))
+    render(
+        snapshot,
+        &RenderOptions::default(),
+        &h5.with_extension("png"),
+    )
 }
 
 #[cfg(test)]
@@ -709,7 +722,11 @@ mod tests {
             let z = 0.5 * r_p;
             let (_, hi) = extent(&horizon_outline(&spec, [0, 1], 2, z));
             let expect = (eq * eq * (1.0 - z * z / (r_p * r_p))).sqrt();
-            assert!((hi[0] / expect - 1.0).abs() < 1e-12, "{} against {expect}", hi[0]);
+            assert!(
+                (hi[0] / expect - 1.0).abs() < 1e-12,
+                "{} against {expect}",
+                hi[0]
+            );
         }
         // Isotropic Schwarzschild: a sphere of radius M / 2.
         let (lo, hi) = extent(&horizon_outline(

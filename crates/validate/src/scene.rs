@@ -65,6 +65,8 @@ fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
             time: last.time,
             passes: grsph::run::resolve_passes(scene),
             snapshots,
+            // Validation scenes do not draw their snapshots.
+            renders: Vec::new(),
             checkpoint: dir.join("checkpoint.h5"),
             interrupted: false,
             particles: last.len(),
