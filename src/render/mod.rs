@@ -696,6 +696,29 @@ mod tests {
         (lo, hi)
     }
 
+    /// The 1D overlay is the exact Riemann solution of the scene's states at the snapshot's
+    /// time: Marti & Mueller 1 at t = 0.4 has its undisturbed states outside the waves and the
+    /// solver's shocked plateau between contact and shock; other scenes have none.
+    #[test]
+    fn profiles_overlay_the_exact_riemann_solution() {
+        let text = crate::scenes::builtin("marti_mueller_1").unwrap();
+        let scene = Scene::from_toml(text, "mm1").unwrap();
+        let f = exact_profile(&scene, 0.4).unwrap();
+        assert_eq!(f(-0.1), [10.0, 0.0, 13.333333333333334]);
+        assert_eq!(f(1.1), [1.0, 0.0, 1e-6]);
+        let left = grsph_exact::riemann::State::normal(10.0, 13.333333333333334, 0.0);
+        let right = grsph_exact::riemann::State::normal(1.0, 1e-6, 0.0);
+        let sol = grsph_exact::riemann::solve(5.0 / 3.0, left, right).unwrap();
+        let x = 0.5 + 0.4 * 0.5 * (sol.v_star + 0.83);
+        assert_eq!(
+            f(x)[0].to_bits(),
+            sol.rho_right_star.to_bits(),
+            "at x = {x}"
+        );
+        let orbit = Scene::from_toml(crate::scenes::builtin("circular_orbit_kerr").unwrap(), "o");
+        assert!(exact_profile(&orbit.unwrap(), 1.0).is_none());
+    }
+
     /// The Kerr horizon in Kerr-Schild (and Boyer-Lindquist Cartesian) coordinates is the
     /// spheroid (x^2 + y^2) / (r_+^2 + a^2) + z^2 / r_+^2 = 1: seen along z a circle of radius
     /// sqrt(r_+^2 + a^2), cut along x an ellipse with that semi-axis in y and r_+ in z.
