@@ -704,8 +704,9 @@ mod tests {
         let text = crate::scenes::builtin("marti_mueller_1").unwrap();
         let scene = Scene::from_toml(text, "mm1").unwrap();
         let f = exact_profile(&scene, 0.4).unwrap();
-        assert_eq!(f(-0.1), [10.0, 0.0, 13.333333333333334]);
-        assert_eq!(f(1.1), [1.0, 0.0, 1e-6]);
+        let bits = |v: [f64; 3]| v.map(f64::to_bits);
+        assert_eq!(bits(f(-0.1)), bits([10.0, 0.0, 13.333333333333334]));
+        assert_eq!(bits(f(1.1)), bits([1.0, 0.0, 1e-6]));
         let left = grsph_exact::riemann::State::normal(10.0, 13.333333333333334, 0.0);
         let right = grsph_exact::riemann::State::normal(1.0, 1e-6, 0.0);
         let sol = grsph_exact::riemann::solve(5.0 / 3.0, left, right).unwrap();
