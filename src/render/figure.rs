@@ -281,6 +281,7 @@ pub(crate) fn profile(
     snap: &Snapshot,
     title: &str,
     exact: Option<&dyn Fn(f64) -> [f64; 3]>,
+    ends: Option<[f64; 2]>,
     path: &Path,
 ) -> Result<(), RenderError> {
     init_fonts();
@@ -288,7 +289,7 @@ pub(crate) fn profile(
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        draw_profile(&root, snap, title, exact).map_err(|e| err(path, e))?;
+        draw_profile(&root, snap, title, exact, ends).map_err(|e| err(path, e))?;
         root.present().map_err(|e| err(path, e))?;
     }
     write_png(path, &rgb, w, h)
@@ -299,20 +300,27 @@ fn draw_profile<DB: DrawingBackend>(
     snap: &Snapshot,
     title: &str,
     exact: Option<&dyn Fn(f64) -> [f64; 3]>,
+    ends: Option<[f64; 2]>,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let legend = match exact {
+    let mut legend = match exact {
         Some(_) => format!(
             "{title}\ndots: grsph ({} particles); red line: exact Riemann solution",
             snap.len()
         ),
         None => format!("{title}\ndots: grsph ({} particles)", snap.len()),
     };
+    if ends.is_some() {
+        legend.push_str(
+            "\ngrey dashes: the tube's initial ends, open: the gas drains into vacuum there, \
+             which the Riemann solution does not include",
+        );
+    }
     title_lines(root, &legend)?;
-    let (_, body) = root.split_vertically(60);
+    let (_, body) = root.split_vertically(if ends.is_some() { 84 } else { 60 });
     let panels = body.split_evenly((3, 1));
     let xs: Vec<f64> = snap.x.iter().map(|x| x[0]).collect();
     let (x0, x1) = finite_range(&xs);
@@ -368,6 +376,16 @@ where
         if !curve.is_empty() {
             chart
                 .draw_series(LineSeries::new(curve, RED.stroke_width(2)))
+                .map_err(|e| e.to_string())?;
+        }
+        for x in ends.into_iter().flatten() {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(x, y0 - pad), (x, y1 + pad)],
+                    6,
+                    4,
+                    RGBColor(120, 120, 120).stroke_width(1),
+                ))
                 .map_err(|e| e.to_string())?;
         }
     }

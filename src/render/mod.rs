@@ -633,7 +633,15 @@ pub fn render(snap: &Snapshot, opts: &RenderOptions, path: &Path) -> Result<Rend
             ));
         }
         let exact = exact_profile(&scene, snap.time);
-        figure::profile(snap, &title, exact.as_deref(), path)?;
+        // The ends of a non-periodic 1D domain are open: marked, since a Riemann solution
+        // knows nothing of them.
+        let ends = match (scene.domain.lo.first(), scene.domain.hi.first()) {
+            (Some(&l), Some(&u)) if !scene.domain.periodic.first().copied().unwrap_or(false) => {
+                Some([l, u])
+            }
+            _ => None,
+        };
+        figure::profile(snap, &title, exact.as_deref(), ends, path)?;
         return Ok(Rendered {
             path: path.to_owned(),
             map: None,
