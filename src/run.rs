@@ -101,7 +101,8 @@ pub fn resolve_passes(scene: &Scene) -> ActivePasses {
     }
 }
 
-/// Runs a validated scene.
+/// Runs a scene (validated again first: a scene edited after parsing gets the same errors
+/// as its file would).
 pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     // The time loop runs on a worker of rayon's pool (the current one, or the global one):
     // parallel passes then start from a worker's own deque instead of the pool's injector
@@ -110,6 +111,9 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
 }
 
 fn run_on_worker(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+    // A scene's fields are public, so one changed after parsing is validated again here: the
+    // dispatch below relies on every combination it meets having passed validation.
+    scene.validate(&format!("scene {}", scene.name))?;
     // Refused before anything is allocated (a restart's count is checked once its snapshot
     // is read).
     crate::preflight::check_size(

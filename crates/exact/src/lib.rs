@@ -11,6 +11,27 @@
 //!
 //! Conventions: c = 1, rest-frame baryon (rest-mass) density rho, pressure p, specific enthalpy
 //! h = 1 + Gamma p / ((Gamma - 1) rho), velocity v along x.
+//!
+//! # Example
+//!
+//! Marti & Mueller (2003) problem 1: the intermediate state agrees with their published figures
+//! (p* = 1.448, v* = 0.714, shocked density 5.07, shock speed 0.828).
+//!
+//! ```
+//! use grsph_exact::riemann::{solve, State, Wave};
+//!
+//! let left = State::normal(10.0, 40.0 / 3.0, 0.0);
+//! let right = State::normal(1.0, 1e-6, 0.0);
+//! let sol = solve(5.0 / 3.0, left, right).unwrap();
+//! assert!((sol.p_star - 1.448).abs() < 1e-3);
+//! assert!((sol.v_star - 0.714).abs() < 1e-3);
+//! assert!((sol.rho_right_star - 5.07).abs() < 1e-2);
+//! let Wave::Shock { speed } = sol.right_wave else { panic!("a shock moves right") };
+//! assert!((speed - 0.828).abs() < 1e-3);
+//! // The state at x = x0 lies in the left rarefaction fan, between the left and L* states.
+//! let s = sol.sample(0.0);
+//! assert!(s.rho < 10.0 && s.rho > sol.rho_left_star);
+//! ```
 
 pub mod flrw;
 pub mod michel;

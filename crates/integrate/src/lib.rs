@@ -8,6 +8,40 @@
 //!   its implicit stages are solved by fixed-point iteration (Hairer, Lubich & Wanner 2006,
 //!   Geometric Numerical Integration, eq. II.2.6 family).
 //! - [`TimestepControl`]: dt from a Courant condition, an acceleration criterion, or fixed.
+//!
+//! # Example
+//!
+//! y' = -y with SSP-RK3: after 100 steps to t = 1 the error is O(dt^3).
+//!
+//! ```
+//! use grsph_integrate::{OdeState, Rhs, Workspace, ssp_rk3};
+//!
+//! #[derive(Clone)]
+//! struct Y(f64);
+//! impl OdeState for Y {
+//!     fn axpy(&mut self, a: f64, x: &Self) {
+//!         self.0 += a * x.0;
+//!     }
+//!     fn lincomb(&mut self, a: f64, b: f64, x: &Self) {
+//!         self.0 = a * self.0 + b * x.0;
+//!     }
+//! }
+//! struct Decay;
+//! impl Rhs<Y> for Decay {
+//!     type Error = ();
+//!     fn eval(&mut self, _t: f64, y: &Y, dydt: &mut Y) -> Result<(), ()> {
+//!         dydt.0 = -y.0;
+//!         Ok(())
+//!     }
+//! }
+//! let mut y = Y(1.0);
+//! let mut ws = Workspace::new(&y);
+//! let dt = 0.01;
+//! for i in 0..100 {
+//!     ssp_rk3(&mut Decay, i as f64 * dt, dt, &mut y, &mut ws).unwrap();
+//! }
+//! assert!((y.0 - (-1.0f64).exp()).abs() < 1e-7);
+//! ```
 
 /// A state vector: what the integrators need to form linear combinations.
 pub trait OdeState: Clone {

@@ -22,6 +22,29 @@
 //! psi_{2,k}, D = 2 and 3 use psi_{3,k} (Dehnen & Aly 2012), with s = q / 2.
 //!
 //! The dimension is a const generic `D`; any D outside 1..=3 is a compile-time error.
+//!
+//! # Example
+//!
+//! The quintic spline M6 in 3D: normalised, decreasing, zero beyond its support.
+//!
+//! ```
+//! use grsph_kernel::{Kernel, QuinticSpline};
+//!
+//! let (k, h) = (QuinticSpline, 0.1);
+//! // The integral of W over space is 1 (midpoint rule in r, error O(dr^2)).
+//! let n = 3000;
+//! let dr = QuinticSpline::SUPPORT * h / n as f64;
+//! let total: f64 = (0..n)
+//!     .map(|i| {
+//!         let r = (i as f64 + 0.5) * dr;
+//!         4.0 * std::f64::consts::PI * r * r * k.w::<3>(r, h) * dr
+//!     })
+//!     .sum();
+//! assert!((total - 1.0).abs() < 1e-6);
+//! let e = k.eval::<3>(0.05, h);
+//! assert!(e.w > 0.0 && e.dw_dr < 0.0);
+//! assert_eq!(k.w::<3>(1.01 * QuinticSpline::SUPPORT * h, h), 0.0);
+//! ```
 
 mod bspline;
 mod wendland;

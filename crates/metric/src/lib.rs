@@ -26,6 +26,35 @@
 //!
 //! "Static" here means what the SPH equations need: d_t g_{mu nu} = 0 in these coordinates
 //! (Kerr is stationary rather than static in the strict GR sense).
+//!
+//! # Example
+//!
+//! A Kerr-Schild black hole: the metric and its inverse, the horizon and the 3+1 split.
+//!
+//! ```
+//! use grsph_metric::{KerrSchild, Metric};
+//!
+//! let (m, a) = (1.0, 0.9);
+//! let bh = KerrSchild::new(m, a).unwrap();
+//! let x = [0.0, 6.0, 1.0, 0.5]; // the event [t, x, y, z]
+//! let (g, g_inv) = (bh.g_dn(&x), bh.g_up(&x));
+//! // g_{mu nu} g^{nu lambda} is the identity to round-off.
+//! for mu in 0..4 {
+//!     for l in 0..4 {
+//!         let s: f64 = (0..4).map(|nu| g[mu][nu] * g_inv[nu][l]).sum();
+//!         assert!((s - if mu == l { 1.0 } else { 0.0 }).abs() < 1e-13);
+//!     }
+//! }
+//! // The outer horizon r_+ = M + sqrt(M^2 - a^2), in Boyer-Lindquist r.
+//! let r_plus = bh.horizon().unwrap().radius;
+//! assert!((r_plus - (m + (m * m - a * a).sqrt())).abs() < 1e-15);
+//! // On the spin axis r = |z|: inside at z = 1.2, outside at z = 1.5.
+//! assert!(bh.is_inside_horizon(&[0.0, 0.0, 1.2], 1.0));
+//! assert!(!bh.is_inside_horizon(&[0.0, 0.0, 1.5], 1.0));
+//! // The lapse at the event is between 0 and 1.
+//! let split = bh.split(&x);
+//! assert!(split.alpha > 0.0 && split.alpha < 1.0);
+//! ```
 
 mod error;
 mod flrw;

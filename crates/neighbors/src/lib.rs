@@ -10,6 +10,24 @@
 //!   of Rosswog (2010) eqs. (30) and (39) are complete.
 //! - Results do not depend on the number of threads: every list is sorted by index, and the
 //!   order of work never reaches the output.
+//!
+//! # Example
+//!
+//! Ten points on a line with h = 0.06 and support 2h: each sees its two lattice neighbours;
+//! in a periodic box the ends see each other.
+//!
+//! ```
+//! use grsph_neighbors::{BoxDomain, build_neighbor_list};
+//!
+//! let points: Vec<[f64; 1]> = (0..10).map(|i| [i as f64 * 0.1]).collect();
+//! let h = vec![0.06; 10];
+//! let open = build_neighbor_list(&points, &h, 2.0, BoxDomain::open()).unwrap();
+//! assert_eq!(open.neighbors(5), &[4, 6]);
+//! assert_eq!(open.neighbors(0), &[1]);
+//! let periodic = BoxDomain::new([0.0], [1.0], [true]);
+//! let wrapped = build_neighbor_list(&points, &h, 2.0, periodic).unwrap();
+//! assert_eq!(wrapped.neighbors(0), &[1, 9]);
+//! ```
 
 use kiddo::{ImmutableKdTree, QueryScratch, SquaredEuclidean};
 use rayon::prelude::*;

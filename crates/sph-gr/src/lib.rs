@@ -16,6 +16,24 @@
 //! - [`Geodesics`]: pressureless dust, which needs no neighbours: eq. (30) reduces to the
 //!   geodesic equation.
 //! - Struct-of-arrays particle data: [`State`] (evolved) and [`Derived`].
+//!
+//! # Example
+//!
+//! Primitives to the evolved variables of Rosswog (2010) eqs. (26), (32) and back (con2prim), for
+//! a hot gas moving at 0.9 c on Minkowski.
+//!
+//! ```
+//! use grsph_metric::{Metric, Minkowski};
+//! use grsph_sph_gr::IdealGas;
+//! use grsph_sph_gr::con2prim::{Con2PrimParams, con2prim, prim2con};
+//!
+//! let eos = IdealGas { gamma: 5.0 / 3.0 };
+//! let split = Minkowski.split(&[0.0; 4]);
+//! let cons = prim2con(&eos, &split, [0.9, 0.0, 0.0], 2.0, 0.5);
+//! let prim = con2prim(&eos, &cons, &split, None, &Con2PrimParams::default()).unwrap();
+//! assert!((prim.n - 2.0).abs() < 1e-12 && (prim.u - 0.5).abs() < 1e-12);
+//! assert!((prim.lorentz - 1.0 / (1.0f64 - 0.81).sqrt()).abs() < 1e-12);
+//! ```
 
 pub mod con2prim;
 mod dust;
