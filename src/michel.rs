@@ -171,8 +171,10 @@ impl MichelInflow {
                 let (v, _, n, p, _) = exact_at(metric, &inflow.sol, 0.0, &x);
                 seeds.push(Seed {
                     x,
+                    lattice: x,
                     nu,
                     state: FluidState { n, p, v },
+                    held: false,
                 });
             }
             let d = inflow.spacing(metric, r);

@@ -40,6 +40,7 @@ pub fn estimate(scene: &Scene) -> Estimate {
             count_left,
             left,
             right,
+            boundary_supports,
             ..
         } => {
             // Equal baryon number: each side's count is its baryon content over the left
@@ -55,7 +56,24 @@ pub fn estimate(scene: &Scene) -> Estimate {
             let left_count = *count_left as f64 * transverse;
             let right_share = (right.n * w(&right.v) * (hi - interface))
                 / (left.n * w(&left.v) * (interface - lo));
-            (left_count * (1.0 + right_share), "particles.count_left")
+            // Held end layers continue each side's lattice for boundary_supports kernel
+            // supports (R eta times the spacing, taken as the left spacing a times (N_L/N)^(1/D)).
+            let support = crate::setup::kernel_support(scene.kernel.kind)
+                * scene
+                    .kernel
+                    .eta
+                    .unwrap_or_else(|| scene.kernel.kind.default_eta(d));
+            let ratio = (left.n * w(&left.v)) / (right.n * w(&right.v));
+            let per_length_left = left_count / (interface - lo);
+            let per_length_right = left_count * right_share / (hi - interface);
+            let held = boundary_supports
+                * support
+                * a
+                * (per_length_left + per_length_right * ratio.powf(1.0 / d as f64));
+            (
+                left_count * (1.0 + right_share) + held,
+                "particles.count_left",
+            )
         }
         ParticlesSpec::Uniform { spacing, .. } | ParticlesSpec::Blast { spacing, .. } => (
             (0..d).map(|k| extent(k) / spacing).product(),

@@ -380,6 +380,8 @@ struct Start {
     state: State,
     nu: Vec<f64>,
     ids: Vec<u64>,
+    /// Held (boundary) particles, or empty.
+    held: Vec<bool>,
     guesses: Option<(Vec<f64>, Vec<f64>)>,
 }
 
@@ -394,6 +396,7 @@ impl Start {
             state: State::zeros(n),
             nu: seeds.iter().map(|s| s.nu).collect(),
             ids: (0..n as u64).collect(),
+            held: seeds.iter().map(|s| s.held).collect(),
             guesses: None,
         }
     }
@@ -422,6 +425,7 @@ fn from_snapshot(scene: &Scene, path: &str) -> Result<Start, RunError> {
         state,
         nu: snap.nu,
         ids: snap.id,
+        held: snap.held,
         guesses: Some(guesses),
     })
 }
@@ -490,6 +494,8 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
     let mut sys =
         Sph::<M, K, E, Dm, D>::new(metric, kernel, eos, params, dom, start.nu.clone(), h0)
             .map_err(|e| RunError::Setup(e.to_string()))?;
+    sys.set_held(start.held.clone())
+        .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut st = start.state;
     if let (Some(b), Some(seeds)) = (&inflow, &seeds) {
         for (a, s) in seeds.iter().enumerate() {
@@ -543,6 +549,7 @@ fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
                 .fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
             (lo, hi, d.con2prim_iterations)
         },
+        |sys| sys.held(),
         |sys, t, step_no, st, ids, nu| {
             let changed = match &mut inflow {
                 Some(b) => b.apply(sys, t, st, ids, nu)?,
@@ -618,13 +625,20 @@ fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize
     scene: &Scene,
 ) -> Result<(), RunError> {
     for (a, s) in seeds.iter().enumerate() {
-        for k in 0..3 {
-            st.x[k][a] = s.x[k];
-        }
         st.alpha_av[a] = scene.effects.alpha_max;
         let ev = [t, s.x[0], s.x[1], s.x[2]];
         check_particle(&sys.metric, &ev, a)?;
     }
+    // The baryon numbers are calibrated on the undisplaced lattice (below), then the particles
+    // are moved to their displaced positions (if a generator perturbs them).
+    let place = |st: &mut State, displaced: bool| {
+        for (a, s) in seeds.iter().enumerate() {
+            for k in 0..3 {
+                st.x[k][a] = if displaced { s.x[k] } else { s.lattice[k] };
+            }
+        }
+    };
+    place(st, false);
     sys.wrap_positions(st);
     // Start the h iteration from each particle's nominal h = eta (nu / N)^(1/D), N = sqrt(gamma)
     // W n: states of very different density (a Riemann problem's two sides) then need no
@@ -641,6 +655,10 @@ fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize
     // (about 0.2% for M4 at eta = 1.2 in 1D), the same factor in every uniform region. Scaling
     // all baryon numbers by the median ratio of the target N = sqrt(gamma) W n to the summed
     // one makes uniform states start at the scene's n (h is unchanged by a common factor).
+    // On the undisplaced lattice: a random displacement raises the kernel sum (by 0.8% in the
+    // 3D shock tube at displacement 0.2), a bias that goes as the particles settle, while nu
+    // times the particle number over the volume, the density the fluid settles to, does not
+    // change; calibrated on the displaced positions, the settled state would be 0.8% thin.
     let mut ratio: Vec<f64> = seeds
         .iter()
         .enumerate()
@@ -656,6 +674,16 @@ fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize
         for nu in &mut sys.nu {
             *nu *= f;
         }
+        sys.density(st)
+            .map_err(|e| RunError::Setup(e.to_string()))?;
+    }
+    if seeds.iter().any(|s| {
+        s.x.iter()
+            .zip(&s.lattice)
+            .any(|(p, q)| p.to_bits() != q.to_bits())
+    }) {
+        place(st, true);
+        sys.wrap_positions(st);
         sys.density(st)
             .map_err(|e| RunError::Setup(e.to_string()))?;
     }
@@ -724,6 +752,7 @@ fn fluid_snapshot<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: u
         e: st.e.clone(),
         theta: d.theta.clone(),
         alpha_av: st.alpha_av.clone(),
+        held: sys.held().to_vec(),
         kernel_support: K::SUPPORT,
         ..Snapshot::default()
     }
@@ -774,6 +803,7 @@ fn geodesic_start<M: Metric>(
         state,
         nu: vec![1.0; n],
         ids: (0..n as u64).collect(),
+        held: Vec::new(),
         guesses: None,
     })
 }
@@ -902,6 +932,7 @@ fn run_dust<M: Metric>(
             }
             (lo, hi, 0)
         },
+        |_| &[],
         // Test particles are never added or removed.
         |_, _, _, _, _, _| Ok(false),
     )
@@ -982,6 +1013,7 @@ fn time_loop<S, Step>(
     mut guesses: impl FnMut(&S) -> (Vec<f64>, Vec<f64>),
     mut snapshot: impl FnMut(&S, &State) -> Snapshot,
     mut stats: impl FnMut(&S, f64, &State) -> (f64, f64, u64),
+    held: impl for<'a> Fn(&'a S) -> &'a [bool],
     mut boundary: impl FnMut(
         &mut S,
         f64,
@@ -1095,7 +1127,14 @@ where
             break;
         }
         let dt_chosen = dt_of(sys, &rates).min(t_end - t).min(next_out - t);
-        let mut row = diagnostics_row(st, &nu, t, dt_chosen, wall.elapsed().as_secs_f64());
+        let mut row = diagnostics_row(
+            st,
+            &nu,
+            held(sys),
+            t,
+            dt_chosen,
+            wall.elapsed().as_secs_f64(),
+        );
         (row.w_min, row.w_max, row.con2prim_iterations) = stats(sys, t, st);
         // The step is repeated from this state if it fails (the integrators' stages may have
         // overwritten `st`).
@@ -1243,7 +1282,15 @@ impl OutputSchedule {
 }
 
 /// Totals over the particles: baryon number, canonical energy (eq. 31), momentum, L_z.
-fn diagnostics_row(st: &State, nu: &[f64], t: f64, dt: f64, wall: f64) -> DiagnosticsRow {
+/// The totals over fluid particles (`held` empty, or true for the held particles left out).
+fn diagnostics_row(
+    st: &State,
+    nu: &[f64],
+    held: &[bool],
+    t: f64,
+    dt: f64,
+    wall: f64,
+) -> DiagnosticsRow {
     let mut row = DiagnosticsRow {
         time: t,
         dt,
@@ -1251,6 +1298,9 @@ fn diagnostics_row(st: &State, nu: &[f64], t: f64, dt: f64, wall: f64) -> Diagno
         ..DiagnosticsRow::default()
     };
     for a in 0..st.len() {
+        if held.get(a).copied().unwrap_or(false) {
+            continue;
+        }
         let w = nu[a];
         row.baryons += w;
         row.energy += w * st.e[a];

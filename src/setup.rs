@@ -10,8 +10,26 @@ use rand::{RngExt, SeedableRng};
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Seed {
     pub(crate) x: [f64; 3],
+    /// The lattice point before any random displacement (equal to `x` when there is none):
+    /// baryon numbers are calibrated on the undisplaced lattice.
+    pub(crate) lattice: [f64; 3],
     pub(crate) nu: f64,
     pub(crate) state: FluidState,
+    /// A held (boundary) particle.
+    pub(crate) held: bool,
+}
+
+/// The support radius, in units of h, of a scene's kernel.
+pub(crate) fn kernel_support(kind: grsph_io::scene::KernelKind) -> f64 {
+    use grsph_io::scene::KernelKind;
+    use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, WendlandC2, WendlandC4, WendlandC6};
+    match kind {
+        KernelKind::M4 => CubicSpline::SUPPORT,
+        KernelKind::M6 => QuinticSpline::SUPPORT,
+        KernelKind::WendlandC2 => WendlandC2::SUPPORT,
+        KernelKind::WendlandC4 => WendlandC4::SUPPORT,
+        KernelKind::WendlandC6 => WendlandC6::SUPPORT,
+    }
 }
 
 /// Lattice positions and particle volume for a generator, in dimension `d`.
@@ -25,6 +43,10 @@ pub(crate) fn generate(
 ) -> Result<(Vec<Seed>, f64), RunError> {
     let dom = &scene.domain;
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(scene.seed);
+    let eta = scene
+        .kernel
+        .eta
+        .unwrap_or_else(|| scene.kernel.kind.default_eta(d));
     let seeds = match &scene.particles {
         ParticlesSpec::Riemann {
             interface,
@@ -33,6 +55,7 @@ pub(crate) fn generate(
             right,
             lattice,
             perturbation,
+            boundary_supports,
         } => {
             // Equal nu: the left spacing along x is (interface - lo) / count_left; each side's
             // transverse layer fits its periodic width and its x spacing then makes the
@@ -61,7 +84,17 @@ pub(crate) fn generate(
                 let layer = TransverseLayer::fit(d, nu / n_comp, *lattice, width);
                 let ax = nu / (n_comp * layer.area);
                 let nx = ((x1 - x0) / ax).round() as usize;
-                for i in 0..nx {
+                // Held layers continue the lattice beyond the end, at least as thick as asked
+                // (whole layers).
+                let n_held = if *boundary_supports > 0.0 {
+                    let h = eta * (nu / n_comp).powf(1.0 / d as f64);
+                    let thickness = boundary_supports * kernel_support(scene.kernel.kind) * h;
+                    (thickness / ax).ceil() as usize
+                } else {
+                    0
+                };
+                for i in 0..nx + n_held {
+                    let held = i >= nx;
                     // Layers are laid from the interface outwards so both sides meet it at half
                     // a spacing, and the stacking phase counts from the interface.
                     let x = if forward {
@@ -70,7 +103,8 @@ pub(crate) fn generate(
                         x1 - (i as f64 + 0.5) * ax
                     };
                     layer.for_each(i, lo_t, |yz| {
-                        let mut p = [x, yz[0], yz[1]];
+                        let lattice = [x, yz[0], yz[1]];
+                        let mut p = lattice;
                         if *perturbation > 0.0 {
                             let amp = perturbation * layer.min_step(ax);
                             for c in p.iter_mut().take(d) {
@@ -79,8 +113,10 @@ pub(crate) fn generate(
                         }
                         seeds.push(Seed {
                             x: p,
+                            lattice,
                             nu,
                             state: *state,
+                            held,
                         })
                     });
                 }
@@ -99,8 +135,10 @@ pub(crate) fn generate(
                 let nu = state.n * frame(&x, state)? * spacing.powi(d as i32);
                 seeds.push(Seed {
                     x,
+                    lattice: x,
                     nu,
                     state: *state,
+                    held: false,
                 });
             }
             for s in &mut seeds {
@@ -134,8 +172,10 @@ pub(crate) fn generate(
                 let nu = ambient.n * frame(&x, ambient)? * spacing.powi(d as i32);
                 seeds.push(Seed {
                     x,
+                    lattice: x,
                     nu,
                     state: FluidState { p, ..*ambient },
+                    held: false,
                 });
             }
             seeds

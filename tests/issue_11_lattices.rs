@@ -192,3 +192,45 @@ fn bad_riemann_lattice_options_are_refused_with_their_key() {
         );
     }
 }
+
+#[test]
+fn baryon_numbers_are_calibrated_on_the_undisplaced_lattice() {
+    // A random displacement raises the kernel sums (clustering), a bias that goes as the
+    // particles settle; the density they settle to is sum nu over the volume, which must not
+    // depend on the displacement. So nu is calibrated on the undisplaced lattice: bitwise the
+    // same with and without a perturbation.
+    let plain = tube(3, "close_packed", 0.4);
+    let jittered = plain.replace(
+        "lattice = \"close_packed\"",
+        "lattice = \"close_packed\"\nperturbation = 0.2",
+    );
+    assert_ne!(plain, jittered);
+    let (a, b) = (
+        first_snapshot(&plain, "calib-plain"),
+        first_snapshot(&jittered, "calib-jitter"),
+    );
+    assert_eq!(a.nu.len(), b.nu.len());
+    assert!(
+        a.nu.iter()
+            .zip(&b.nu)
+            .all(|(p, q)| p.to_bits() == q.to_bits()),
+        "nu differs: {} vs {}",
+        a.nu[0],
+        b.nu[0]
+    );
+    // The displaced particles' kernel sums are biased high on average (what a calibration on
+    // them would have divided out).
+    let mean = |s: &Snapshot| {
+        let left: Vec<f64> = (0..s.len())
+            .filter(|&k| s.x[k][0] > 0.0 && s.x[k][0] < 0.3)
+            .map(|k| s.n[k])
+            .collect();
+        left.iter().sum::<f64>() / left.len() as f64
+    };
+    assert!(
+        mean(&b) > mean(&a) * 1.002,
+        "displaced mean n {} vs lattice {}",
+        mean(&b),
+        mean(&a)
+    );
+}

@@ -18,7 +18,7 @@ pub(crate) mod map;
 
 use grsph_io::Snapshot;
 use grsph_io::scene::{EosSpec, KernelKind, ParticlesSpec, Scene, SpacetimeSpec};
-use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, WendlandC2, WendlandC4, WendlandC6};
+use grsph_kernel::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4, WendlandC6};
 use grsph_metric::{KerrBoyerLindquist, KerrSchild, Metric, SchwarzschildIsotropic};
 use map::{Grid, KernelTables, MapParticles, Sampling};
 use std::path::{Path, PathBuf};
@@ -257,16 +257,6 @@ fn tables(kind: KernelKind, dim: usize) -> KernelTables {
     }
 }
 
-fn kernel_support(kind: KernelKind) -> f64 {
-    match kind {
-        KernelKind::M4 => CubicSpline::SUPPORT,
-        KernelKind::M6 => QuinticSpline::SUPPORT,
-        KernelKind::WendlandC2 => WendlandC2::SUPPORT,
-        KernelKind::WendlandC4 => WendlandC4::SUPPORT,
-        KernelKind::WendlandC6 => WendlandC6::SUPPORT,
-    }
-}
-
 /// The spacetime as a title fragment: "kerr_schild (M = 1, a = 0.9)".
 fn spacetime_label(s: &SpacetimeSpec) -> String {
     match *s {
@@ -439,8 +429,9 @@ pub fn map(snap: &Snapshot, opts: &RenderOptions) -> Result<Map, RenderError> {
         .centre
         .unwrap_or([0, 1, 2].map(|d| 0.5 * (lo[d] + hi[d])));
     // A single particle or a line of them: a few support radii around it.
-    let least =
-        4.0 * snap.h.iter().cloned().fold(0.0, f64::max) * kernel_support(scene.kernel.kind);
+    let least = 4.0
+        * snap.h.iter().cloned().fold(0.0, f64::max)
+        * crate::setup::kernel_support(scene.kernel.kind);
     let extent = |d: usize| {
         let e = hi[d] - lo[d];
         if e > 0.0 { e } else { least }

@@ -3,7 +3,9 @@
 use std::io::Write;
 use std::path::Path;
 
-/// One row of the diagnostics table.
+/// One row of the diagnostics table. The totals count fluid particles only: held (boundary)
+/// particles keep their state and are left out, so with a boundary the totals change by the
+/// forces the boundary exerts on the fluid.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DiagnosticsRow {
     /// Simulation time.

@@ -249,6 +249,15 @@ pub enum ParticlesSpec {
         /// smallest lattice spacing, in [0, 0.5) (0 = none; seeded by `seed`).
         #[serde(default)]
         perturbation: f64,
+        /// Held boundary layers beyond each x-end of the domain, continuing that side's
+        /// lattice, as thick as this many kernel supports (R h) of that side's particles: they
+        /// keep their state, take part in the density sums and push on the fluid (a wall of the
+        /// side's own state, at rest or moving with it). 0 (the default) leaves the ends open,
+        /// so that each state drains into vacuum; otherwise at least 1 (the fluid next to the
+        /// end then sees a full kernel of wall); 2 also gives the held particles that touch
+        /// the fluid a full kernel sum of their own.
+        #[serde(default)]
+        boundary_supports: f64,
     },
     /// A uniform state on a lattice filling the domain.
     Uniform {
@@ -779,6 +788,7 @@ impl Scene {
                 left,
                 right,
                 perturbation,
+                boundary_supports,
                 ..
             } => {
                 if dust {
@@ -823,6 +833,22 @@ impl Scene {
                         "particles.perturbation",
                         perturbation.to_string(),
                         "must be in [0, 0.5)",
+                    ));
+                }
+                if !(boundary_supports.is_finite()
+                    && (*boundary_supports == 0.0 || *boundary_supports >= 1.0))
+                {
+                    return Err(bad(
+                        "particles.boundary_supports",
+                        boundary_supports.to_string(),
+                        "must be 0 (open ends) or at least 1 kernel support",
+                    ));
+                }
+                if *boundary_supports > 0.0 && dom.periodic.first().copied().unwrap_or(false) {
+                    return Err(bad(
+                        "particles.boundary_supports",
+                        boundary_supports.to_string(),
+                        "held end layers need an open x axis (domain.periodic[0] is true)",
                     ));
                 }
             }

@@ -56,6 +56,9 @@ pub struct Snapshot {
     pub theta: Vec<f64>,
     /// Viscosity parameters.
     pub alpha_av: Vec<f64>,
+    /// Held (boundary) particles, one flag per particle, or empty if none is held (dataset
+    /// `held`, 1 for held, written only when some particle is held).
+    pub held: Vec<bool>,
     /// Checkpoint only: the h-iteration's starting guesses.
     pub h_guess: Option<Vec<f64>>,
     /// Checkpoint only: con2prim's starting pressures.
@@ -162,6 +165,12 @@ impl Snapshot {
         ];
         for (name, v) in scalars {
             b.create_dataset(name).with_f64_data(v).with_shape(&[n]);
+        }
+        if self.held.iter().any(|&h| h) {
+            let flags: Vec<u64> = self.held.iter().map(|&h| u64::from(h)).collect();
+            b.create_dataset("held")
+                .with_u64_data(&flags)
+                .with_shape(&[n]);
         }
         if let (Some(hg), Some(pg)) = (&self.h_guess, &self.p_guess) {
             b.create_dataset("h_guess")
@@ -322,6 +331,29 @@ impl Snapshot {
                 format!("has {} values, expected {n}", ids.len()),
             ));
         }
+        // Optional: absent when no particle is held (and in snapshots written before held
+        // particles existed).
+        let held = match h5.dataset("held") {
+            Err(_) => Vec::new(),
+            Ok(ds) => {
+                let v = ds
+                    .read_u64()
+                    .map_err(|e| ferr("held", format!("cannot read: {e}")))?;
+                if v.len() != n {
+                    return Err(ferr(
+                        "held",
+                        format!("has {} values, expected {n}", v.len()),
+                    ));
+                }
+                if let Some(i) = v.iter().position(|&f| f > 1) {
+                    return Err(ferr(
+                        "held",
+                        format!("value {} at index {i} is not 0 or 1", v[i]),
+                    ));
+                }
+                v.iter().map(|&f| f == 1).collect()
+            }
+        };
         let checkpoint = num("checkpoint")? != 0.0;
         // Written since the GADGET layout was added; 0 (unknown) for older snapshots.
         let kernel_support = match attrs.get("kernel_support") {
@@ -349,6 +381,7 @@ impl Snapshot {
             e: read_f64("e", n)?,
             theta: read_f64("theta", n)?,
             alpha_av: read_f64("alpha_av", n)?,
+            held,
             h_guess: if checkpoint {
                 Some(read_f64("h_guess", n)?)
             } else {

@@ -34,6 +34,8 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     /// Candidate neighbour lists (CSR, rows sorted): for each a, a superset of the b with
     /// |r_ab| < max(R h_a, R h_b), reused across evaluations (see [`Sph::density`]).
     pub neighbors: NeighborList,
+    /// Held (boundary) particles: empty, or one flag per particle (see [`Sph::set_held`]).
+    held: Vec<bool>,
     pub(crate) points: Vec<[f64; D]>,
     cache: CandidateCache<D>,
     h_work: Work<HSolution>,
@@ -111,6 +113,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             nu,
             derived,
             neighbors: NeighborList::default(),
+            held: Vec::new(),
             points: Vec::new(),
             cache: CandidateCache::default(),
             h_work: Work::default(),
@@ -130,6 +133,40 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// True if there are no particles.
     pub fn is_empty(&self) -> bool {
         self.nu.is_empty()
+    }
+
+    /// Marks boundary particles: a held particle keeps its evolved state (S_i, e and the
+    /// viscosity parameter have zero rates) and moves with its own velocity, while it takes
+    /// part in every density sum and exerts pressure, viscous and conductive forces on its
+    /// neighbours (which are not returned to it, so the fluid's totals change by the
+    /// boundary's forces). An empty mask holds nothing. `held` has one entry per particle or
+    /// none; the mask follows the particles through [`Sph::reorder_morton`] and
+    /// [`Sph::edit_particles`] (added particles are not held).
+    pub fn set_held(&mut self, held: Vec<bool>) -> Result<(), SphError> {
+        if !(held.is_empty() || held.len() == self.len()) {
+            return Err(SphError::Param {
+                name: "held",
+                value: held.len() as f64,
+                requirement: "the held mask needs one entry per particle (or none)",
+            });
+        }
+        self.held = if held.iter().any(|&h| h) {
+            held
+        } else {
+            Vec::new()
+        };
+        Ok(())
+    }
+
+    /// The held-particle mask: empty if no particle is held, else one flag per particle.
+    pub fn held(&self) -> &[bool] {
+        &self.held
+    }
+
+    /// True if particle `a` is held (a boundary particle).
+    #[inline]
+    pub fn is_held(&self, a: usize) -> bool {
+        self.held.get(a).copied().unwrap_or(false)
     }
 
     /// Maps positions back into the box along periodic axes.
@@ -601,7 +638,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
 
     /// Changes the particle set between steps (accretion, excision, injection): removes the
     /// particles with `keep[a] == false` from `state` and from this system (baryon numbers and
-    /// the h and pressure guesses), keeping the order of the others, then appends the particles
+    /// the h and pressure guesses and the held mask), keeping the order of the others, then appends the particles
     /// of `add` with baryon numbers `add_nu` and smoothing-length guesses `add_h`. Returns the
     /// new particle count. The next right-hand side rebuilds the neighbour lists.
     pub fn edit_particles(
@@ -643,6 +680,17 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         compact(&mut self.nu);
         compact(&mut self.derived.h);
         compact(&mut self.derived.p_guess);
+        if !self.held.is_empty() {
+            let mut w = 0;
+            for a in 0..n {
+                if keep[a] {
+                    self.held[w] = self.held[a];
+                    w += 1;
+                }
+            }
+            self.held.truncate(w);
+            self.held.extend(std::iter::repeat_n(false, add.len()));
+        }
         for (dst, src) in state.arrays_mut().into_iter().zip(add.arrays()) {
             dst.extend_from_slice(src);
         }
@@ -667,7 +715,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// Sorts the particles along a Morton (Z-order) curve of their wrapped positions, so that
     /// particles close in space are close in memory (the k-d tree queries and the pair loops
     /// then walk memory nearly in order). Permutes `state`, the baryon numbers and the h and
-    /// pressure guesses, and invalidates the candidate lists. Returns the permutation: new
+    /// pressure guesses and the held mask, and invalidates the candidate lists. Returns the permutation: new
     /// index i holds the particle that had index `perm[i]`; apply it to per-particle data kept
     /// elsewhere (ids) with [`permute`]. Deterministic: equal codes are ordered by index.
     pub fn reorder_morton(&mut self, state: &mut State) -> &[u32] {
@@ -723,6 +771,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         permute_with(perm, &mut self.nu, tmp);
         permute_with(perm, &mut self.derived.h, tmp);
         permute_with(perm, &mut self.derived.p_guess, tmp);
+        if !self.held.is_empty() {
+            permute(perm, &mut self.held);
+        }
         self.points = pts;
         self.points.clear();
         self.cache.invalidate();
@@ -886,6 +937,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             .into_par_iter()
             .enumerate()
             .for_each(|(a, (s0, s1, s2, e, dn_a))| {
+                if this.is_held(a) {
+                    // A held particle's S and e do not change (the gravity sources that
+                    // `primitives` wrote are dropped too); nothing to sum.
+                    (*s0, *s1, *s2, *e, *dn_a) = (0.0, 0.0, 0.0, 0.0, 0.0);
+                    return;
+                }
                 let (mut ds, mut de, mut dn) = ([0.0; 3], 0.0, 0.0);
                 for &b in this.neighbors.neighbors(a) {
                     let b = b as usize;
@@ -930,12 +987,22 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 dn[b] += nu_a * t.dn_b;
             }
         }
+        for a in 0..n {
+            if self.is_held(a) {
+                for k in 0..3 {
+                    out.s_dn[k][a] = 0.0;
+                }
+                out.e[a] = 0.0;
+                dn[a] = 0.0;
+            }
+        }
         self.derived.dn_dt = dn;
     }
 
     /// dx^i/dt = v^i and the viscosity switch (Morris & Monaghan 1997):
     /// d alpha/dt = max(dN/dt / N, 0) (alpha_max - alpha) - (alpha - alpha_min) decay c_s / h,
-    /// zero when the switch (or viscosity) is off.
+    /// zero when the switch (or viscosity) is off and for held particles (which move with
+    /// their own velocity).
     pub fn finish_rates(&self, state: &State, out: &mut State) {
         let d = &self.derived;
         for k in 0..3 {
@@ -950,7 +1017,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             let alpha = state.alpha_av[a];
             let source = (d.dn_dt[a] / d.n_comp[a]).max(0.0) * (p.alpha_max - alpha);
             let decay = (alpha - p.alpha_min) * p.decay * d.cs[a] / d.h[a];
-            out.alpha_av[a] = source - decay;
+            out.alpha_av[a] = if self.is_held(a) { 0.0 } else { source - decay };
         }
     }
 }

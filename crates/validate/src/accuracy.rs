@@ -202,6 +202,7 @@ fn wall_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
         perturbation: 0.0,
         alpha_u: None,
         reconstruction: "none",
+        boundary_supports: 0.0,
     };
     Problem {
         key: "wall_3d",

@@ -71,7 +71,8 @@ fn volumes(s: &Snapshot) -> Vec<f64> {
     s.nu.iter().zip(&s.n_comp).map(|(nu, nn)| nu / nn).collect()
 }
 
-/// Volume-weighted L1 of `q` against `exact` over particles selected by `keep`.
+/// Volume-weighted L1 of `q` against `exact` over the fluid particles selected by `keep` (held
+/// boundary particles are never counted).
 pub(crate) fn l1(
     s: &Snapshot,
     keep: &dyn Fn(usize) -> bool,
@@ -81,7 +82,7 @@ pub(crate) fn l1(
     let vol = volumes(s);
     let (mut num, mut den) = (0.0, 0.0);
     for a in 0..s.len() {
-        if keep(a) {
+        if keep(a) && !s.held.get(a).copied().unwrap_or(false) {
             num += vol[a] * (q(a) - exact(a)).abs();
             den += vol[a];
         }
@@ -125,10 +126,15 @@ pub(crate) struct RiemannCase {
     /// `effects.reconstruction` of the validation's scene (`none`, `van_leer`, `minmod`; the
     /// accuracy sweep sets its own through `Knobs`).
     pub(crate) reconstruction: &'static str,
+    /// `particles.boundary_supports`: held end layers this many kernel supports thick (0: open
+    /// ends).
+    pub(crate) boundary_supports: f64,
 }
 
 struct RiemannRun {
     count_left: usize,
+    /// Held (boundary) particles of the run (0 with open ends).
+    held: usize,
 
     out: Output,
     l1: [f64; 4],
@@ -235,6 +241,7 @@ left = {l}
 right = {r}
 lattice = "{lattice}"
 perturbation = {perturbation}
+boundary_supports = {boundary_supports}
 
 [effects]
 switch = {switch}{alpha_u}{recon}
@@ -251,6 +258,7 @@ every = {t}
         accel = f(c.accel),
         lattice = c.lattice,
         perturbation = f(c.perturbation),
+        boundary_supports = f(c.boundary_supports),
         alpha_u = c
             .alpha_u
             .map(|a| format!("\nalpha_u = {}", f(a)))
@@ -309,14 +317,32 @@ fn riemann_runs(
             .filter(|&a| s.x[a][0] > x_contact && s.x[a][0] < x_shock + 0.02)
             .map(|a| s.n[a])
             .fold(0.0, f64::max);
+        let held = s.held.iter().filter(|&&h| h).count();
         runs.push(RiemannRun {
             count_left,
+            held,
             out,
             l1: [l1n, l1v, l1p, l1t],
             shell_peak,
         });
     }
     Ok((runs, sol))
+}
+
+impl RiemannRun {
+    /// Fluid particles (all but the held ones): the count comparisons are made at.
+    fn fluid(&self) -> usize {
+        self.out.summary.particles - self.held
+    }
+
+    /// The particle count as the tables print it: "fluid + held" where particles are held.
+    fn count_label(&self) -> String {
+        if self.held > 0 {
+            format!("{} + {} held", self.fluid(), self.held)
+        } else {
+            self.fluid().to_string()
+        }
+    }
 }
 
 fn riemann_table(runs: &[RiemannRun], with_vt: bool) -> String {
@@ -335,7 +361,7 @@ fn riemann_table(runs: &[RiemannRun], with_vt: bool) -> String {
         let _ = writeln!(
             t,
             "| {} | {} | {:.4} | {:.4} | {:.4} |{} {:.3} | {:.1} |",
-            r.out.summary.particles,
+            r.count_label(),
             r.out.summary.steps,
             r.l1[0],
             r.l1[1],
@@ -404,7 +430,7 @@ fn riemann_plot(
     };
     for (name, exact, sph) in &quantities {
         panels.push(Panel {
-            title: format!("{} ({} particles), t = {t}", name, s.len()),
+            title: format!("{} ({} particles), t = {t}", name, run.fluid()),
             x_label: "x".into(),
             y_label: (*name).into(),
             log_y: false,
@@ -417,7 +443,11 @@ fn riemann_plot(
                 },
                 Series {
                     label: "grsph".into(),
-                    points: (0..s.len()).map(|k| (s.x[k][0], sph(k))).collect(),
+                    // Fluid particles only (held end layers lie outside [lo, hi]).
+                    points: (0..s.len())
+                        .filter(|&k| !s.held.get(k).copied().unwrap_or(false))
+                        .map(|k| (s.x[k][0], sph(k)))
+                        .collect(),
                     style: Style::Dots,
                 },
             ],
@@ -498,10 +528,10 @@ pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
         left: [10.0, 40.0 / 3.0, 0.0, 0.0],
         right: [1.0, 1e-6, 0.0, 0.0],
         t_end: 0.4,
-        lo: -0.2,
-        hi: 1.2,
+        lo: if dim == 1 { -0.2 } else { 0.0 },
+        hi: if dim == 1 { 1.2 } else { 1.0 },
         interface: 0.5,
-        // The open left end at -0.2 disturbs x < 0.09 by t = 0.4 (sound speed 0.63 of the left state).
+        // In 1D the open left end at -0.2 disturbs x < 0.09 by t = 0.4 (sound speed 0.63 of the left state).
         // In 3D the window is |x - x0| < 0.4, the one of the Phantom figures the targets derive
         // from (issue 11); the undisturbed 0.9 < x < 1 would dilute L1 by adding volume.
         window: if dim == 1 { (0.1, 1.0) } else { (0.1, 0.9) },
@@ -524,6 +554,10 @@ pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
         // 1D problem keeps the paper's raw differences (its reconstructed figures are in the
         // accuracy sweep).
         reconstruction: if dim == 1 { "none" } else { "van_leer" },
+        // In 3D the tube is x in [0, 1] between held end layers two kernel supports thick, as
+        // Phantom's (fixed boundary particles at both x-ends): no rarefaction from an open end,
+        // and at equal particle number a spacing 1.4 times finer than in [-0.2, 1.2].
+        boundary_supports: if dim == 1 { 0.0 } else { 2.0 },
     }
 }
 
@@ -553,10 +587,9 @@ fn mm1_1d(ctx: &Ctx) -> Result<Section, String> {
 
 fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
     let c = mm1_case(3);
-    // With the cross-section fixed at 10 x 10 right-state spacings, the particle number is
-    // proportional to count_left: 42, 83 and 166 give about 21,000, 42,000 and 85,000
-    // (Phantom's runs in issue 11 had 44,000 and 88,000). The box must be wider than two
-    // kernel radii of the particles at the open x-ends, whose h grows by ~1.85 there.
+    // With the cross-section fixed at 10 x 10 right-state spacings, the fluid particle number
+    // is proportional to count_left: 42, 83 and 166 give about 21,000, 42,000 and 85,000
+    // (Phantom's runs in issue 11 had 44,000 and 88,000 fluid particles), plus 8% held.
     let (runs, sol) = riemann_runs(ctx, &c, &[42, 83, 166])?;
     let o = orders(&runs);
     let mut sec = Section {
@@ -565,7 +598,9 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
     };
     let _ = writeln!(
         sec.body,
-        "As the 1D problem, in a tube x in [-0.2, 1.2] with a periodic square cross-section 10 \
+        "As the 1D problem, in a tube x in [0, 1] between held end layers two kernel supports \
+         thick (`boundary_supports = 2`; particle counts are fluid + held, the comparisons are at \
+         equal fluid particle number) with a periodic square cross-section 10 \
          right-state spacings wide: close-packed (fcc) lattices with layers normal to x, each \
          particle displaced at random by up to 0.2 of its side's smallest spacing, equal baryon \
          number per particle; M6 kernel with eta = 1.0 (about 113 neighbours, as Phantom's runs); \
@@ -585,14 +620,14 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
     );
     let at = |target: usize| {
         runs.iter()
-            .min_by_key(|r| (r.out.summary.particles as i64 - target as i64).abs())
+            .min_by_key(|r| (r.fluid() as i64 - target as i64).abs())
             .ok_or("no runs".to_owned())
     };
     let (r44, r88) = (at(44_000)?, at(88_000)?);
     let why = "two thirds of Phantom's GR mode at about equal particle number (issue 11)";
     for (k, lim, name) in [(0, 0.14, "L1(n)"), (1, 0.019, "L1(v)"), (2, 0.073, "L1(P)")] {
         sec.checks.push(Check::new(
-            &format!("{name}, {} particles", r44.out.summary.particles),
+            &format!("{name}, {} particles", r44.fluid()),
             r44.l1[k],
             Cmp::AtMost,
             lim,
@@ -600,14 +635,14 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
         ));
     }
     sec.checks.push(Check::new(
-        &format!("shell peak n, {} particles", r44.out.summary.particles),
+        &format!("shell peak n, {} particles", r44.fluid()),
         r44.shell_peak,
         Cmp::AtLeast,
         4.5,
         "Phantom's GR mode reaches 4.45 of the exact 5.07 at 44k (issue 11)",
     ));
     sec.checks.push(Check::new(
-        &format!("L1(n), {} particles", r88.out.summary.particles),
+        &format!("L1(n), {} particles", r88.fluid()),
         r88.l1[0],
         Cmp::AtMost,
         0.085,
@@ -648,6 +683,7 @@ pub(crate) fn mm2_case() -> RiemannCase {
         perturbation: 0.0,
         alpha_u: None,
         reconstruction: "none",
+        boundary_supports: 0.0,
     }
 }
 
@@ -704,6 +740,7 @@ fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         perturbation: 0.0,
         alpha_u: None,
         reconstruction: "none",
+        boundary_supports: 0.0,
     };
     // The shell behind the shock is resolved only from about 2000 particles on (the peak
     // density reaches 4.1 of the exact 4.16 there), so the sweep goes to 4000.
