@@ -3,6 +3,8 @@
 //!   any other particle's rates (bitwise);
 //! - a uniform gas between held end layers two kernel supports thick stays at rest to
 //!   round-off, where open ends let it drain into vacuum;
+//! - held walls at rest push with their pressure (the fluid's momentum grows as dP t) and do no
+//!   work (its energy is constant to round-off);
 //! - held particles keep their state through a run, the diagnostics total the fluid only, and a
 //!   restart from a checkpoint (with a Morton reordering in between) continues bitwise with the
 //!   same particles held;
@@ -231,6 +233,43 @@ fn diagnostics_total_the_fluid_and_restarts_keep_the_held_particles() {
     );
     // The same particles (by id) are held as at the start.
     assert_eq!(held_ids(&fa), held_ids(&first));
+}
+
+#[test]
+fn held_walls_push_with_their_pressure_and_do_no_work() {
+    // Until the rarefaction reaches the left wall (t = 0.2 < 0.5 / 0.63), the fluid's momentum
+    // grows by the walls' pressure difference times t (unit area in 1D), and, the walls being
+    // at rest, its energy does not change.
+    let text = mm1_held(0.2);
+    let dir = tmp("push");
+    run(&scene(&text), &opts(&dir, &text, None)).unwrap();
+    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
+    let dp = 40.0 / 3.0 - 1e-6;
+    let ratios: Vec<f64> = rows[1..].iter().map(|r| r[4] / (r[0] * dp)).collect();
+    let (lo, hi) = ratios
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    // Constant in time to round-off: the wall force is constant while the ends are undisturbed.
+    assert!(hi - lo < 1e-10, "p_x / (t dP) ranges over [{lo}, {hi}]");
+    // Equal to the pressure difference up to the discrete wall force's kernel-sum bias (the
+    // same 0.2% as the M4 lattice's density bias at eta = 1.2).
+    assert!((lo - 1.0).abs() < 3e-3, "p_x / (t dP) = {lo}");
+    // No work: a fluid particle's energy rate from a held partner carries the partner's
+    // velocity (eq. 39), zero here; the fluid-fluid terms cancel in pairs.
+    let e0 = rows[0][3];
+    for r in &rows {
+        assert!(
+            (r[3] / e0 - 1.0).abs() < 1e-12,
+            "energy {} at t = {} (start {e0})",
+            r[3],
+            r[0]
+        );
+    }
 }
 
 #[test]

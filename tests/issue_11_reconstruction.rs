@@ -199,6 +199,18 @@ fn scene_with_effects(lines: &str) -> String {
 }
 
 #[test]
+#[should_panic(expected = "call Sph::gradients")]
+fn the_pair_terms_without_the_gradient_pass_say_what_is_missing() {
+    // `rhs` runs every pass; a caller assembling the passes by hand and skipping the gradients
+    // gets a message naming the missing call, not an index out of bounds.
+    let (mut sys, st) = cloud(Minkowski, KERNEL, [0.0; 3]);
+    sys.density(&st).unwrap();
+    let mut out = State::zeros(st.len());
+    sys.primitives(0.0, &st, &mut out).unwrap();
+    sys.pair_forces(&st, &mut out);
+}
+
+#[test]
 fn scene_keys_are_checked() {
     let ok = Scene::from_toml(
         &scene_with_effects("reconstruction = \"van_leer\"\ngradient = \"matrix\""),

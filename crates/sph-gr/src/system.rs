@@ -799,14 +799,28 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
 
     /// The pair interaction of a with neighbour b: eqs. (30), (39) and (19), plus the
     /// dissipation compiled in by `Dm` (docs/equations.md, section 3.5), on reconstructed jumps
-    /// if the parameters ask for them (then [`Sph::gradients`] must have run).
+    /// if the parameters ask for them (then [`Sph::gradients`] must have run for this particle
+    /// set: it panics, saying so, if the slopes are missing).
     #[inline]
     pub fn pair(&self, state: &State, a: usize, b: usize) -> PairTerms {
         if self.reconstructing() {
+            self.assert_slopes();
             self.pair_with::<true>(state, a, b)
         } else {
             self.pair_with::<false>(state, a, b)
         }
+    }
+
+    /// The reconstructed pair terms read every particle's slopes: a clear message instead of an
+    /// index out of bounds when [`Sph::gradients`] was not run (`rhs` always runs it).
+    fn assert_slopes(&self) {
+        assert!(
+            self.derived.slopes.len() == self.len(),
+            "reconstruction is on: call Sph::gradients after Sph::primitives and before the pair \
+             loop (slopes for {} of {} particles)",
+            self.derived.slopes.len(),
+            self.len()
+        );
     }
 
     /// Whether the dissipation acts on reconstructed jumps (and the gradient pass runs).
@@ -920,6 +934,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     }
 
     fn pair_forces_with<const R: bool>(&mut self, state: &State, out: &mut State) {
+        if R {
+            self.assert_slopes();
+        }
         count_pair_loop::<Dm>();
         let n = self.len();
         out.resize(n);
