@@ -12,39 +12,14 @@
 
 mod common;
 
-use common::{build, random_cloud};
+use common::{build, opts, random_cloud, read, scene, tmp};
 use grsph::io::{Scene, Snapshot};
 use grsph::kernel::QuinticSpline;
 use grsph::metric::KerrSchild;
-use grsph::run::{RunOptions, run};
+use grsph::run::run;
 use grsph::sph::{FullDissipation, IdealGas, Sph, SphParams, State};
-use std::path::{Path, PathBuf};
 
 type System = Sph<KerrSchild, QuinticSpline, IdealGas, FullDissipation, 3>;
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("grsph-i11b-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn opts(dir: &Path, text: &str, max_steps: Option<u64>) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        scene_text: text.to_owned(),
-        max_steps,
-        overwrite: true,
-        ..RunOptions::default()
-    }
-}
-
-fn read(path: &Path) -> Snapshot {
-    Snapshot::read(path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn scene(text: &str) -> Scene {
-    Scene::from_toml(text, "test.toml").unwrap_or_else(|e| panic!("{e}"))
-}
 
 #[test]
 fn held_particles_have_zero_rates_and_do_not_change_the_others() {
@@ -124,7 +99,7 @@ fn uniform_gas_between_held_walls_stays_at_rest() {
     // t = 0.2: the sound speed is 0.56, so a disturbance from an end would reach 0.11 inward.
     let walls = uniform_tube("boundary_supports = 2\n", 0.2);
     let dir = tmp("walls");
-    let sum = run(&scene(&walls), &opts(&dir, &walls, None)).unwrap();
+    let sum = run(&scene(&walls), &opts(&dir, &walls, None, true)).unwrap();
     let first = read(&sum.snapshots[0]);
     let last = read(sum.snapshots.last().unwrap());
     let held = first.held.iter().filter(|&&h| h).count();
@@ -139,7 +114,7 @@ fn uniform_gas_between_held_walls_stays_at_rest() {
     // With open ends the same gas drains into vacuum from both ends.
     let open = uniform_tube("", 0.2);
     let dir = tmp("open");
-    let sum = run(&scene(&open), &opts(&dir, &open, None)).unwrap();
+    let sum = run(&scene(&open), &opts(&dir, &open, None, true)).unwrap();
     let v_open = fluid_speed_max(&read(sum.snapshots.last().unwrap()));
     assert!(v_open > 0.1, "max |v| with open ends: {v_open:e}");
     // Held particles keep their state: their rates are zero, so only the round-off of the
@@ -188,7 +163,7 @@ fn diagnostics_total_the_fluid_and_restarts_keep_the_held_particles() {
     let text = mm1_held(1.0);
     let s = scene(&text);
     let straight = tmp("straight");
-    let sum = run(&s, &opts(&straight, &text, Some(40))).unwrap();
+    let sum = run(&s, &opts(&straight, &text, Some(40), true)).unwrap();
     let first = read(&sum.snapshots[0]);
     // Row 1 of diagnostics.csv (t = 0): the baryon total is the fluid's, summed in order.
     let csv = std::fs::read_to_string(straight.join("diagnostics.csv")).unwrap();
@@ -213,14 +188,14 @@ fn diagnostics_total_the_fluid_and_restarts_keep_the_held_particles() {
     );
     // 17 steps, then a restart to 40: the run reorders along the Morton curve at step 32.
     let half = tmp("half");
-    run(&s, &opts(&half, &text, Some(17))).unwrap();
+    run(&s, &opts(&half, &text, Some(17), true)).unwrap();
     let cp = half.join("checkpoint.h5");
     let restart = text.replace(
         text.split("[particles]").nth(1).unwrap(),
         &format!("\nkind = \"from_snapshot\"\npath = \"{}\"\n", cp.display()),
     );
     let resumed = tmp("resumed");
-    run(&scene(&restart), &opts(&resumed, &restart, Some(40))).unwrap();
+    run(&scene(&restart), &opts(&resumed, &restart, Some(40), true)).unwrap();
     let (fa, fb) = (
         read(&straight.join("checkpoint.h5")),
         read(&resumed.join("checkpoint.h5")),
@@ -242,7 +217,7 @@ fn held_walls_push_with_their_pressure_and_do_no_work() {
     // at rest, its energy does not change.
     let text = mm1_held(0.2);
     let dir = tmp("push");
-    run(&scene(&text), &opts(&dir, &text, None)).unwrap();
+    run(&scene(&text), &opts(&dir, &text, None, true)).unwrap();
     let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).unwrap();
     let rows: Vec<Vec<f64>> = csv
         .lines()

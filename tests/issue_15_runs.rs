@@ -5,27 +5,14 @@
 //! snapshot, a restart ending before its snapshot exited 0 silently, setup errors named no key,
 //! U_i = 1e300 and Wendland dust on Kerr were accepted, `--threads 3000` ran without a word).
 
-use grsph::io::{Scene, Snapshot};
+mod common;
+
+use common::{opts, read, scene, tmp};
+use grsph::io::Scene;
 use grsph::preflight::{Estimate, check_size, preflight};
-use grsph::run::{RunOptions, run};
+use grsph::run::run;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("grsph-i15-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn opts(dir: &Path, text: &str, max_steps: Option<u64>, overwrite: bool) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        scene_text: text.to_owned(),
-        max_steps,
-        overwrite,
-        ..RunOptions::default()
-    }
-}
 
 const GENERATOR: &str = "[particles]\nkind = \"riemann\"\ninterface = 0.5\ncount_left = 100\n\
                          left = { n = 1.0, p = 1.0 }\nright = { n = 0.5, p = 0.2 }\n";
@@ -49,14 +36,6 @@ fn restart_of(text: &str, checkpoint: &Path) -> String {
     );
     assert_ne!(r, text, "the restart scene replaces the generator");
     r
-}
-
-fn read(path: &Path) -> Snapshot {
-    Snapshot::read(path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn scene(text: &str) -> Scene {
-    Scene::from_toml(text, "test.toml").unwrap_or_else(|e| panic!("{e}"))
 }
 
 #[test]

@@ -2,28 +2,14 @@
 //! scene calls for execute, checkpoints restart bit for bit, snapshots open in h5py, and bad
 //! input gets a clear error naming the file, key and value, with no partial output.
 
+mod common;
+
+use common::{opts, tmp};
 use grsph::io::{Scene, Snapshot};
-use grsph::run::{RunOptions, run};
+use grsph::run::run;
 use grsph::sph::passes::counts;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn opts(dir: &Path, text: &str, max_steps: Option<u64>) -> RunOptions {
-    RunOptions {
-        out_dir: dir.to_path_buf(),
-        scene_text: text.to_owned(),
-        progress: false,
-        stop: None,
-        max_steps,
-        overwrite: true,
-    }
-}
 
 /// A small 1D shock tube; `extra` replaces the spacetime/effects tables.
 fn tube(spacetime: &str, effects: &str) -> String {
@@ -55,8 +41,8 @@ fn every_builtin_scene_validates_and_its_passes_resolve_as_compiled() {
     for (name, text) in grsph::scenes::BUILTIN {
         let s = Scene::from_toml(text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(&s.name, name, "scene name matches its key");
-        let summary =
-            run(&s, &opts(&tmp(name), text, Some(1))).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let summary = run(&s, &opts(&tmp(name), text, Some(1), true))
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(summary.passes, grsph::run::resolve_passes(&s), "{name}");
     }
 }
@@ -83,7 +69,7 @@ fn passes_that_are_off_never_run() {
     // `cargo test`, which would add their passes).
     let (before, s, c) = own_pool(|| {
         let before = counts();
-        let s = run(&scene, &opts(&tmp("minimal"), &text, Some(5))).unwrap();
+        let s = run(&scene, &opts(&tmp("minimal"), &text, Some(5), true)).unwrap();
         (before, s, counts())
     });
     assert!(
@@ -115,7 +101,7 @@ fn passes_that_are_off_never_run() {
     // `cargo test`, which would add their passes).
     let (before, c) = own_pool(|| {
         let before = counts();
-        run(&scene, &opts(&tmp("full"), &text, Some(3))).unwrap();
+        run(&scene, &opts(&tmp("full"), &text, Some(3), true)).unwrap();
         (before, counts())
     });
     assert!(
@@ -133,7 +119,7 @@ fn passes_that_are_off_never_run() {
     // `cargo test`, which would add their passes).
     let (before, s, c) = own_pool(|| {
         let before = counts();
-        let s = run(&scene, &opts(&tmp("dust"), text, Some(20))).unwrap();
+        let s = run(&scene, &opts(&tmp("dust"), text, Some(20), true)).unwrap();
         (before, s, counts())
     });
     assert!(c.geodesic > before.geodesic && c.gravity > before.gravity);
@@ -155,9 +141,9 @@ fn checkpoint_restart_is_bitwise_identical() {
         tube("[spacetime]\nkind = \"minkowski\"", "").replace("end_time = 0.05", "end_time = 1.0");
     let scene = Scene::from_toml(&text, "tube").unwrap();
     let straight = tmp("straight");
-    run(&scene, &opts(&straight, &text, Some(40))).unwrap();
+    run(&scene, &opts(&straight, &text, Some(40), true)).unwrap();
     let half = tmp("half");
-    run(&scene, &opts(&half, &text, Some(20))).unwrap();
+    run(&scene, &opts(&half, &text, Some(20), true)).unwrap();
     let cp = half.join("checkpoint.h5");
     let restart_text = text.replace(
         "[particles]\nkind = \"riemann\"\ninterface = 0.5\ncount_left = 100\nleft = { n = 1.0, p = 1.0 }\nright = { n = 0.5, p = 0.2 }",
@@ -169,7 +155,7 @@ fn checkpoint_restart_is_bitwise_identical() {
     );
     let restart = Scene::from_toml(&restart_text, "restart").unwrap();
     let resumed = tmp("resumed");
-    run(&restart, &opts(&resumed, &restart_text, Some(40))).unwrap();
+    run(&restart, &opts(&resumed, &restart_text, Some(40), true)).unwrap();
     let (a, b) = (
         read_all(&straight.join("checkpoint.h5")),
         read_all(&resumed.join("checkpoint.h5")),
@@ -189,7 +175,7 @@ fn snapshots_open_in_h5py_with_fields_and_attributes() {
     let text = tube("[spacetime]\nkind = \"minkowski\"", "");
     let scene = Scene::from_toml(&text, "tube").unwrap();
     let dir = tmp("h5py");
-    let s = run(&scene, &opts(&dir, &text, Some(3))).unwrap();
+    let s = run(&scene, &opts(&dir, &text, Some(3), true)).unwrap();
     let snap = &s.snapshots[0];
     let script = format!(
         r#"
@@ -332,7 +318,7 @@ fn corrupt_or_truncated_snapshots_are_errors() {
     let text = tube("[spacetime]\nkind = \"minkowski\"", "");
     let scene = Scene::from_toml(&text, "tube").unwrap();
     let dir = tmp("corrupt");
-    let s = run(&scene, &opts(&dir, &text, Some(2))).unwrap();
+    let s = run(&scene, &opts(&dir, &text, Some(2), true)).unwrap();
     let bytes = std::fs::read(&s.checkpoint).unwrap();
     let truncated = dir.join("truncated.h5");
     std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
@@ -465,7 +451,7 @@ state = {{ n = 2.0, p = 1.0 }}
         );
         let scene = Scene::from_toml(&text, tag).unwrap();
         let dir = tmp(tag);
-        let s = run(&scene, &opts(&dir, &text, Some(1))).unwrap();
+        let s = run(&scene, &opts(&dir, &text, Some(1), true)).unwrap();
         let snap = read_all(&s.snapshots[0]);
         assert_eq!(snap.len(), 16usize.pow(d as u32), "{tag}: particle count");
         for a in 0..snap.len() {
@@ -499,7 +485,7 @@ radius = 0.2
 center = [0.5, 0.5, 0.0]
 "#;
     let scene = Scene::from_toml(text, "blast").unwrap();
-    let s = run(&scene, &opts(&tmp("blast"), text, Some(1))).unwrap();
+    let s = run(&scene, &opts(&tmp("blast"), text, Some(1), true)).unwrap();
     let snap = read_all(&s.snapshots[0]);
     let hot = snap.p.iter().filter(|&&p| p > 1.0).count();
     // Lattice points within r = 0.2 of the centre: about pi 0.2^2 / 0.05^2 = 50.

@@ -103,6 +103,39 @@ pub(crate) fn build<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D:
     (sys, st)
 }
 
+/// A fresh scratch folder for one test's run (removed first if an earlier run left it).
+pub(crate) fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Run options for a test: into `dir`, at most `max_steps`, no progress bar.
+pub(crate) fn opts(
+    dir: &std::path::Path,
+    text: &str,
+    max_steps: Option<u64>,
+    overwrite: bool,
+) -> grsph::run::RunOptions {
+    grsph::run::RunOptions {
+        out_dir: dir.to_path_buf(),
+        scene_text: text.to_owned(),
+        max_steps,
+        overwrite,
+        ..grsph::run::RunOptions::default()
+    }
+}
+
+/// Reads a snapshot, panicking with its error.
+pub(crate) fn read(path: &std::path::Path) -> grsph::io::Snapshot {
+    grsph::io::Snapshot::read(path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Parses and validates scene text, panicking with its error.
+pub(crate) fn scene(text: &str) -> grsph::io::Scene {
+    grsph::io::Scene::from_toml(text, "test.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
 /// Runs `text` (scene file name `name`) for zero steps and returns its first snapshot.
 pub(crate) fn first_snapshot(text: &str, name: &str) -> grsph::io::Snapshot {
     let dir = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
