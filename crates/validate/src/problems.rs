@@ -28,14 +28,11 @@ pub(crate) fn all() -> Vec<(&'static str, Problem)> {
 }
 
 /// The `--quick` subset that CI runs (about 3 minutes on 2 cores): the cheap problems whose
-/// thresholds pass. The 3D and strong-blast runs are too costly for CI; the tangential-velocity
-/// contact and Michel accretion currently fail their thresholds (docs/validation.md) and are
-/// reported by the full suite, not hidden by a loosened threshold.
+/// thresholds pass. The 3D and strong-blast runs are too costly for CI; Michel accretion
+/// currently fails its thresholds (docs/validation.md) and is reported by the full suite, not
+/// hidden by a loosened threshold.
 pub(crate) fn in_quick(name: &str) -> bool {
-    !matches!(
-        name,
-        "marti_mueller_1_3d" | "marti_mueller_2_1d" | "tangential_velocity_1d" | "michel"
-    )
+    !matches!(name, "marti_mueller_1_3d" | "marti_mueller_2_1d" | "michel")
 }
 
 /// Least-squares slope of ln(err) against ln(x), negated: err ~ x^-order.
@@ -738,7 +735,13 @@ fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         accel: 0.3,
         lattice: "cubic",
         perturbation: 0.0,
-        alpha_u: None,
+        // With the scene default alpha_u = 1 the conductivity keeps moving heat across the
+        // contact (its signal speed sqrt(|dP| / rho) sees the contact's pressure blip), which
+        // changes the left star state's entropy, h and so v_t = const / (h W): the contact
+        // then lags by 1.2e-3 at 4000 and at 8000 particles alike (1.4 and 2.7 local spacings).
+        // At 0.1 (Phantom's value, the 3D problem's) the lag converges: 2.8e-3, 1.0e-3, 1.9e-4
+        // at 1000, 2000, 4000, and L1(n) at 4000 is 0.020 instead of 0.057.
+        alpha_u: Some(0.1),
         reconstruction: "none",
         boundary_supports: 0.0,
     };
@@ -755,7 +758,8 @@ fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         "Martí & Müller problem 1 with tangential velocity v_t = 0.9 in the left state (W = 2.29 \
          there): the rarefaction now carries h W v_t as an invariant and the blast slows \
          (Pons et al. 2000). Exact: p* = {:.4}, v* = {:.4}, v_t* (left) = {:.4}, shell density {:.3}. \
-         L1 over x in [0.1, 1].\n\n{}\nOrders (over the finest three): n {:.2}, v {:.2}, P {:.2}, v_t {:.2}.\n",
+         Conductivity alpha_u = 0.1 (at the scene default 1 the contact lags by 1.2e-3 at every \
+         resolution). L1 over x in [0.1, 1].\n\n{}\nOrders (over the finest three): n {:.2}, v {:.2}, P {:.2}, v_t {:.2}.\n",
         sol.p_star,
         sol.v_star,
         sol.vt_left_star,
