@@ -14,7 +14,7 @@ use grsph_io::scene::{
     SpacetimeSpec,
 };
 use grsph_io::{Diagnostics, DiagnosticsRow, Scene, Snapshot};
-use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, WendlandC2, WendlandC4, WendlandC6};
+use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, Wendland, WendlandOrder};
 use grsph_metric::{
     Flrw, KerrBoyerLindquist, KerrSchild, Metric, Minkowski, OrbitSense, SchwarzschildIsotropic,
     kerr_circular_omega,
@@ -126,19 +126,19 @@ fn run_on_worker(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunErro
         crate::preflight::available_memory(),
     )?;
     match scene.spacetime {
-        SpacetimeSpec::Minkowski => by_dim_flat::<_, AllKernels>(Minkowski, scene, opts),
+        SpacetimeSpec::Minkowski => by_dim_flat(Minkowski, scene, opts),
         SpacetimeSpec::Flrw { t0, exponent } => {
-            by_dim_flat::<_, Splines>(Flrw::new(t0, exponent).map_err(param)?, scene, opts)
+            by_dim_flat(Flrw::new(t0, exponent).map_err(param)?, scene, opts)
         }
-        SpacetimeSpec::SchwarzschildIsotropic { mass } => by_eos::<_, Splines, 3>(
+        SpacetimeSpec::SchwarzschildIsotropic { mass } => by_eos::<_, 3>(
             SchwarzschildIsotropic::new(mass).map_err(param)?,
             scene,
             opts,
         ),
         SpacetimeSpec::KerrSchild { mass, spin } => {
-            by_eos::<_, Splines, 3>(KerrSchild::new(mass, spin).map_err(param)?, scene, opts)
+            by_eos::<_, 3>(KerrSchild::new(mass, spin).map_err(param)?, scene, opts)
         }
-        SpacetimeSpec::KerrBoyerLindquist { mass, spin } => by_eos::<_, Splines, 3>(
+        SpacetimeSpec::KerrBoyerLindquist { mass, spin } => by_eos::<_, 3>(
             KerrBoyerLindquist::new(mass, spin).map_err(param)?,
             scene,
             opts,
@@ -197,23 +197,22 @@ fn is_run_temporary(name: &str) -> bool {
 
 /// Flat-space scenes may be 1, 2 or 3 dimensional; black-hole scenes are 3D (checked by
 /// `Scene::validate`), so only D = 3 is instantiated for them.
-fn by_dim_flat<M: Metric, Ks: KernelSet>(
+fn by_dim_flat<M: Metric>(
     metric: M,
     scene: &Scene,
     opts: &RunOptions,
 ) -> Result<RunSummary, RunError> {
     match scene.dimension {
-        1 => by_eos::<M, Ks, 1>(metric, scene, opts),
-        2 => by_eos::<M, Ks, 2>(metric, scene, opts),
-        _ => by_eos::<M, Ks, 3>(metric, scene, opts),
+        1 => by_eos::<M, 1>(metric, scene, opts),
+        2 => by_eos::<M, 2>(metric, scene, opts),
+        _ => by_eos::<M, 3>(metric, scene, opts),
     }
 }
 
 /// Each combination below is a separate monomorphised simulation; to keep build times sane on
 /// small machines the polytrope (a self-gravitating-star EOS) is instantiated in 3D only
-/// (`Scene::validate` rejects it elsewhere), and the Wendland kernels (the kernel set `Ks`)
-/// with the ideal gas on Minkowski only.
-fn by_eos<M: Metric, Ks: KernelSet, const D: usize>(
+/// (`Scene::validate` rejects it elsewhere).
+fn by_eos<M: Metric, const D: usize>(
     metric: M,
     scene: &Scene,
     opts: &RunOptions,
@@ -221,10 +220,10 @@ fn by_eos<M: Metric, Ks: KernelSet, const D: usize>(
     match scene.eos {
         EosSpec::Dust => run_dust(metric, scene, opts),
         EosSpec::IdealGas { gamma } => {
-            Ks::by_kernel::<M, IdealGas, D>(metric, IdealGas { gamma }, scene, opts)
+            by_kernel::<M, IdealGas, D>(metric, IdealGas { gamma }, scene, opts)
         }
         EosSpec::Polytrope { k, gamma } if D == 3 => {
-            Splines::by_kernel::<M, Polytrope, 3>(metric, Polytrope { k, gamma }, scene, opts)
+            by_kernel::<M, Polytrope, 3>(metric, Polytrope { k, gamma }, scene, opts)
         }
         EosSpec::Polytrope { .. } => Err(RunError::Setup(
             "the polytropic EOS needs dimension = 3".into(),
@@ -232,63 +231,44 @@ fn by_eos<M: Metric, Ks: KernelSet, const D: usize>(
     }
 }
 
-/// Which kernels a spacetime-EOS combination is compiled with.
-trait KernelSet {
-    fn by_kernel<M: Metric, E: Eos, const D: usize>(
-        metric: M,
-        eos: E,
-        scene: &Scene,
-        opts: &RunOptions,
-    ) -> Result<RunSummary, RunError>;
-}
-
-/// The B-splines M4 and M6 (every spacetime and EOS).
-struct Splines;
-
-/// The B-splines and the Wendland kernels (Minkowski, ideal gas).
-struct AllKernels;
-
-impl KernelSet for Splines {
-    fn by_kernel<M: Metric, E: Eos, const D: usize>(
-        metric: M,
-        eos: E,
-        scene: &Scene,
-        opts: &RunOptions,
-    ) -> Result<RunSummary, RunError> {
-        match scene.kernel.kind {
-            KernelKind::M4 => {
-                by_dissipation::<M, CubicSpline, E, D>(metric, CubicSpline, eos, scene, opts)
-            }
-            KernelKind::M6 => {
-                by_dissipation::<M, QuinticSpline, E, D>(metric, QuinticSpline, eos, scene, opts)
-            }
-            other => Err(RunError::Setup(format!(
-                "kernel.kind = \"{}\" is compiled for Minkowski spacetime with the ideal gas only",
-                other.name()
-            ))),
+/// Every kernel on every spacetime and EOS: the B-splines M4 and M6 as their own types, the
+/// three Wendland kernels as one type whose order is a run-time value ([`Wendland`]), so they
+/// cost one instantiation per combination instead of three.
+fn by_kernel<M: Metric, E: Eos, const D: usize>(
+    metric: M,
+    eos: E,
+    scene: &Scene,
+    opts: &RunOptions,
+) -> Result<RunSummary, RunError> {
+    let wendland = |order| Wendland::new(order);
+    match scene.kernel.kind {
+        KernelKind::M4 => {
+            by_dissipation::<M, CubicSpline, E, D>(metric, CubicSpline, eos, scene, opts)
         }
-    }
-}
-
-impl KernelSet for AllKernels {
-    fn by_kernel<M: Metric, E: Eos, const D: usize>(
-        metric: M,
-        eos: E,
-        scene: &Scene,
-        opts: &RunOptions,
-    ) -> Result<RunSummary, RunError> {
-        match scene.kernel.kind {
-            KernelKind::WendlandC2 => {
-                by_dissipation::<M, WendlandC2, E, D>(metric, WendlandC2, eos, scene, opts)
-            }
-            KernelKind::WendlandC4 => {
-                by_dissipation::<M, WendlandC4, E, D>(metric, WendlandC4, eos, scene, opts)
-            }
-            KernelKind::WendlandC6 => {
-                by_dissipation::<M, WendlandC6, E, D>(metric, WendlandC6, eos, scene, opts)
-            }
-            _ => Splines::by_kernel::<M, E, D>(metric, eos, scene, opts),
+        KernelKind::M6 => {
+            by_dissipation::<M, QuinticSpline, E, D>(metric, QuinticSpline, eos, scene, opts)
         }
+        KernelKind::WendlandC2 => by_dissipation::<M, Wendland, E, D>(
+            metric,
+            wendland(WendlandOrder::C2),
+            eos,
+            scene,
+            opts,
+        ),
+        KernelKind::WendlandC4 => by_dissipation::<M, Wendland, E, D>(
+            metric,
+            wendland(WendlandOrder::C4),
+            eos,
+            scene,
+            opts,
+        ),
+        KernelKind::WendlandC6 => by_dissipation::<M, Wendland, E, D>(
+            metric,
+            wendland(WendlandOrder::C6),
+            eos,
+            scene,
+            opts,
+        ),
     }
 }
 

@@ -158,9 +158,7 @@ impl Default for KernelSpec {
     }
 }
 
-/// Kernels selectable from a scene. The Wendland kernels are compiled for Minkowski
-/// spacetime with the ideal-gas EOS only (each kernel is a separate monomorphised simulation;
-/// `Scene::validate` rejects other combinations).
+/// Kernels selectable from a scene, each on every spacetime and EOS (dust has no kernel).
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 pub enum KernelKind {
     /// Cubic B-spline, support 2h.
@@ -203,11 +201,6 @@ impl KernelKind {
             KernelKind::WendlandC4 => "wendland_c4",
             KernelKind::WendlandC6 => "wendland_c6",
         }
-    }
-
-    /// True for the kernels compiled for every spacetime and EOS (the B-splines).
-    pub fn everywhere(self) -> bool {
-        matches!(self, KernelKind::M4 | KernelKind::M6)
     }
 }
 
@@ -755,16 +748,6 @@ impl Scene {
         if let Some(eta) = self.kernel.eta {
             pos("kernel.eta", eta)?;
         }
-        let wendland_ok = matches!(self.spacetime, SpacetimeSpec::Minkowski)
-            && matches!(self.eos, EosSpec::IdealGas { .. });
-        if !(self.kernel.kind.everywhere() || wendland_ok) {
-            return Err(bad(
-                "kernel.kind",
-                self.kernel.kind.name().into(),
-                "the Wendland kernels are compiled for spacetime.kind = \"minkowski\" with \
-                 eos.kind = \"ideal_gas\" only (use M4 or M6 elsewhere)",
-            ));
-        }
         let dust = matches!(self.eos, EosSpec::Dust);
         let state = |key: &str, s: &FluidState| -> Result<(), SceneError> {
             pos(&format!("{key}.n"), s.n)?;
@@ -1143,6 +1126,24 @@ impl Scene {
                 "end_time",
                 self.end_time.to_string(),
                 &format!("must lie after the start time t0 = {origin}"),
+            ));
+        }
+        // Dust particles are geodesic test particles: no density sum, so no kernel. A kernel
+        // chosen for them would be silently unused.
+        if dust && self.kernel != KernelSpec::default() {
+            let (key, value) = if self.kernel.kind != KernelSpec::default().kind {
+                ("kernel.kind", self.kernel.kind.name().to_string())
+            } else {
+                (
+                    "kernel.eta",
+                    format!("{:?}", self.kernel.eta.unwrap_or(f64::NAN)),
+                )
+            };
+            return Err(bad(
+                key,
+                value,
+                "eos.kind = \"dust\" evolves test particles on geodesics, which use no kernel \
+                 (remove the [kernel] table)",
             ));
         }
         Ok(())

@@ -16,6 +16,7 @@
 //! | [`WendlandC2`] | 2 | see type | Wendland (1995); Dehnen & Aly (2012), table 1 |
 //! | [`WendlandC4`] | 2 | see type | Wendland (1995); Dehnen & Aly (2012), table 1 |
 //! | [`WendlandC6`] | 2 | see type | Wendland (1995); Dehnen & Aly (2012), table 1 |
+//! | [`Wendland`] | 2 | C2, C4 or C6, chosen at run time | as above |
 //!
 //! Each term (k - q)^p of a B-spline stands for the truncated power max(k - q, 0)^p, which makes
 //! every kernel branch-free. The Wendland functions depend on the dimension: D = 1 uses
@@ -50,7 +51,7 @@ mod bspline;
 mod wendland;
 
 pub use bspline::{CubicSpline, QuarticSpline, QuinticSpline};
-pub use wendland::{WendlandC2, WendlandC4, WendlandC6};
+pub use wendland::{Wendland, WendlandC2, WendlandC4, WendlandC6, WendlandOrder};
 
 /// W, dW/dr and dW/dh of one kernel evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

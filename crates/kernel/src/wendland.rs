@@ -111,3 +111,65 @@ impl Kernel for WendlandC6 {
         by_dim::<D>([55.0 / 64.0, 39.0 / (14.0 * PI), 1365.0 / (512.0 * PI)])
     }
 }
+
+/// The smoothness of a [`Wendland`] kernel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum WendlandOrder {
+    /// C2 ([`WendlandC2`]).
+    #[default]
+    C2,
+    /// C4 ([`WendlandC4`]).
+    C4,
+    /// C6 ([`WendlandC6`]).
+    C6,
+}
+
+/// A Wendland kernel whose order is chosen at run time.
+///
+/// The three Wendland kernels share the support 2h, so one type can stand for all of them:
+/// code generic over the kernel (a whole simulation, in `grsph`) is then compiled once for the
+/// three orders instead of three times, for one well-predicted branch per evaluation. Every
+/// evaluation is the same arithmetic as the fixed type of that order ([`WendlandC2`],
+/// [`WendlandC4`], [`WendlandC6`]), so results agree bit for bit.
+///
+/// ```
+/// use grsph_kernel::{Kernel, Wendland, WendlandC4, WendlandOrder};
+///
+/// let k = Wendland::new(WendlandOrder::C4);
+/// assert_eq!(k.eval::<3>(0.7, 0.5), WendlandC4.eval::<3>(0.7, 0.5));
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Wendland {
+    /// The order.
+    pub order: WendlandOrder,
+}
+
+impl Wendland {
+    /// The kernel of this order.
+    pub const fn new(order: WendlandOrder) -> Self {
+        Self { order }
+    }
+}
+
+impl Kernel for Wendland {
+    const NAME: &'static str = "Wendland";
+    const SUPPORT: f64 = 2.0;
+
+    #[inline]
+    fn shape<const D: usize>(&self, q: f64) -> (f64, f64) {
+        match self.order {
+            WendlandOrder::C2 => WendlandC2.shape::<D>(q),
+            WendlandOrder::C4 => WendlandC4.shape::<D>(q),
+            WendlandOrder::C6 => WendlandC6.shape::<D>(q),
+        }
+    }
+
+    #[inline]
+    fn sigma<const D: usize>(&self) -> f64 {
+        match self.order {
+            WendlandOrder::C2 => WendlandC2.sigma::<D>(),
+            WendlandOrder::C4 => WendlandC4.sigma::<D>(),
+            WendlandOrder::C6 => WendlandC6.sigma::<D>(),
+        }
+    }
+}

@@ -5,7 +5,8 @@
 #![allow(clippy::float_cmp)]
 
 use grsph_kernel::{
-    CubicSpline, Kernel, QuarticSpline, QuinticSpline, WendlandC2, WendlandC4, WendlandC6,
+    CubicSpline, Kernel, QuarticSpline, QuinticSpline, Wendland, WendlandC2, WendlandC4,
+    WendlandC6, WendlandOrder,
 };
 use proptest::prelude::*;
 
@@ -174,3 +175,29 @@ kernel_suite!(m6, QuinticSpline);
 kernel_suite!(wendland_c2, WendlandC2);
 kernel_suite!(wendland_c4, WendlandC4);
 kernel_suite!(wendland_c6, WendlandC6);
+
+/// The run-time Wendland kernel is the fixed type of its order, bit for bit, in every dimension
+/// (an identity of the code, not an approximation: equality is exact).
+fn same_as<K: Kernel>(fixed: K, order: WendlandOrder) {
+    let dynamic = Wendland::new(order);
+    for i in 0..=500 {
+        let r = 2.2 * f64::from(i) / 500.0;
+        for h in [0.03, 0.5, 1.0, 7.0] {
+            assert_eq!(dynamic.eval::<1>(r * h, h), fixed.eval::<1>(r * h, h));
+            assert_eq!(dynamic.eval::<2>(r * h, h), fixed.eval::<2>(r * h, h));
+            assert_eq!(dynamic.eval::<3>(r * h, h), fixed.eval::<3>(r * h, h));
+            assert_eq!(
+                dynamic.dw_dr_inv::<3>(r * h, 1.0 / h),
+                fixed.dw_dr_inv::<3>(r * h, 1.0 / h)
+            );
+        }
+    }
+    assert_eq!(Wendland::SUPPORT.to_bits(), K::SUPPORT.to_bits());
+}
+
+#[test]
+fn run_time_wendland_is_the_fixed_kernel_bitwise() {
+    same_as(WendlandC2, WendlandOrder::C2);
+    same_as(WendlandC4, WendlandOrder::C4);
+    same_as(WendlandC6, WendlandOrder::C6);
+}
