@@ -15,6 +15,7 @@ pub use grsph_metric as metric;
 pub use grsph_neighbors as neighbors;
 pub use grsph_sph_gr as sph;
 
+mod glass;
 mod michel;
 pub mod preflight;
 pub mod render;

@@ -81,14 +81,70 @@ pub(crate) fn generate(
                 (left, n_comp_left, dom.lo[0], *interface, false),
                 (right, n_comp_right, *interface, dom.hi[0], true),
             ] {
+                let held_thickness = |a: f64| {
+                    let h = eta * a;
+                    boundary_supports * kernel_support(scene.kernel.kind) * h
+                };
+                if *lattice == RiemannLattice::Glass {
+                    // Copies of one relaxed periodic tile laid from the interface outwards; the
+                    // tile is as long along x as it is wide (at least the periodic minimum).
+                    let a = (nu / n_comp).powf(1.0 / d as f64);
+                    let reach = kernel_support(scene.kernel.kind) * eta;
+                    let mut lens = [0.0; 3];
+                    for k in 1..d {
+                        lens[k] = width(k) / a;
+                    }
+                    lens[0] = lens[1].max(2.0 * reach + 1.0);
+                    let tile = crate::glass::tile(d, lens, scene.kernel.kind, eta, &mut rng)
+                        .map_err(|e| {
+                            RunError::Setup(format!("particles.lattice = \"glass\": {e}"))
+                        })?;
+                    eprintln!(
+                        "grsph: glass tile of the {} state: {} particles relaxed in {} steps, \
+                         density rms {:.1e}",
+                        if forward { "right" } else { "left" },
+                        tile.points.len(),
+                        crate::glass::STEPS,
+                        tile.density_rms
+                    );
+                    let (side, thick) = (x1 - x0, held_thickness(a));
+                    let period = tile.lengths[0] * a;
+                    let copies = ((side + thick) / period).ceil() as usize;
+                    for i in 0..copies {
+                        for p in &tile.points {
+                            let dist = (i as f64 * tile.lengths[0] + p[0]) * a;
+                            if dist >= side + thick {
+                                continue;
+                            }
+                            let x = if forward { x0 + dist } else { x1 - dist };
+                            let mut lattice = [x, 0.0, 0.0];
+                            for k in 1..d {
+                                lattice[k] = dom.lo[k] + p[k] * a;
+                            }
+                            let mut q = lattice;
+                            if *perturbation > 0.0 {
+                                for c in q.iter_mut().take(d) {
+                                    *c += perturbation * a * (2.0 * rng.random::<f64>() - 1.0);
+                                }
+                            }
+                            seeds.push(Seed {
+                                x: q,
+                                lattice,
+                                nu,
+                                state: *state,
+                                held: dist >= side,
+                            });
+                        }
+                    }
+                    continue;
+                }
                 let layer = TransverseLayer::fit(d, nu / n_comp, *lattice, width);
                 let ax = nu / (n_comp * layer.area);
                 let nx = ((x1 - x0) / ax).round() as usize;
                 // Held layers continue the lattice beyond the end, at least as thick as asked
                 // (whole layers).
                 let n_held = if *boundary_supports > 0.0 {
-                    let h = eta * (nu / n_comp).powf(1.0 / d as f64);
-                    let thickness = boundary_supports * kernel_support(scene.kernel.kind) * h;
+                    let thickness = held_thickness((nu / n_comp).powf(1.0 / d as f64));
                     (thickness / ax).ceil() as usize
                 } else {
                     0
@@ -298,7 +354,9 @@ impl TransverseLayer {
                     // In a triangular fcc layer every other row is offset by half a spacing.
                     let row = match self.lattice {
                         RiemannLattice::ClosePacked => 0.5 * (k % 2) as f64,
-                        RiemannLattice::Cubic => 0.0,
+                        // A glass's sides are laid from relaxed tiles (`glass::tile`), never by
+                        // layers; anything that asks a layer of it (an estimate) gets cubic rows.
+                        RiemannLattice::Cubic | RiemannLattice::Glass => 0.0,
                     };
                     for j in 0..self.counts[0] {
                         f([

@@ -1,4 +1,4 @@
-//! Issue 11: close-packed lattices for the Riemann generator. A cubic lattice compressed along
+//! Issue 11: close-packed lattices and glasses for the Riemann generator. A cubic lattice compressed along
 //! x stacks every layer onto the same transverse points (a shocked shell is then sampled
 //! transversally at the uncompressed spacing); close-packed layers interleave. These tests
 //! check the generated geometry and the starting densities, not the evolution.
@@ -179,8 +179,8 @@ fn bad_riemann_lattice_options_are_refused_with_their_key() {
         // line, the value and the choices (not the key).
         (
             "lattice = \"close_packed\"",
-            "lattice = \"glass\"",
-            "`glass`, expected `cubic` or `close_packed`",
+            "lattice = \"honeycomb\"",
+            "`honeycomb`, expected one of `cubic`, `close_packed`, `glass`",
         ),
     ] {
         let text = base.replace(from, to);
@@ -232,5 +232,60 @@ fn baryon_numbers_are_calibrated_on_the_undisplaced_lattice() {
         "displaced mean n {} vs lattice {}",
         mean(&b),
         mean(&a)
+    );
+}
+
+/// A glass side starts at its scene density with a noise far below a displaced lattice's: the
+/// interior's rms deviation is set by the relaxation (about 1e-3 or less), its mean by the
+/// calibration (the median particle's kernel sum, so the mean is off by the noise's asymmetry
+/// only).
+#[test]
+fn glass_sides_start_flat_at_their_scene_densities() {
+    for dim in [2usize, 3] {
+        // M6, the kernel of the validation's tubes (with M4's 18 neighbours in 2D a relaxed
+        // glass keeps about 0.7% of density noise: the kernel sum's own floor).
+        // The 2D box is wider: M6's reach 3h at the open ends' thinned density must stay below
+        // half the periodic width.
+        let w = if dim == 2 { 0.6 } else { 0.4 };
+        let text = tube(dim, "glass", w).replace("kind = \"M4\"", "kind = \"M6\"");
+        let s = first_snapshot(&text, &format!("glass{dim}"));
+        for (lo, hi, n0) in [(0.0, 0.3, 10.0), (0.75, 1.0, 1.0)] {
+            let d: Vec<f64> = (0..s.len())
+                .filter(|&a| s.x[a][0] > lo && s.x[a][0] < hi)
+                .map(|a| s.n[a] / n0 - 1.0)
+                .collect();
+            let mean = d.iter().sum::<f64>() / d.len() as f64;
+            let rms = (d.iter().map(|q| q * q).sum::<f64>() / d.len() as f64).sqrt();
+            assert!(rms < 5e-3, "{dim}D, x in ({lo}, {hi}): rms {rms:e}");
+            assert!(
+                mean.abs() < 2e-3,
+                "{dim}D, x in ({lo}, {hi}): mean {mean:e}"
+            );
+        }
+        // Disordered: no two particles of the left interior share a transverse position.
+        let pts = transverse_points(&s, dim, 0.0, 0.3);
+        let count = s.x.iter().filter(|x| x[0] > 0.0 && x[0] < 0.3).count();
+        assert_eq!(pts.len(), count, "{dim}D: glass points stack");
+    }
+}
+
+#[test]
+fn a_glass_needs_periodic_transverse_axes_and_two_or_three_dimensions() {
+    let open =
+        tube(2, "glass", 0.4).replace("periodic = [false, true]", "periodic = [false, false]");
+    let e = Scene::from_toml(&open, "g.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("particles.lattice") && e.contains("periodic"),
+        "{e}"
+    );
+    let one = tube(2, "glass", 0.4)
+        .replace("dimension = 2", "dimension = 1")
+        .replace("lo = [-0.2, 0.0]", "lo = [-0.2]")
+        .replace("hi = [1.2, 0.4]", "hi = [1.2]")
+        .replace("periodic = [false, true]", "periodic = [false]");
+    let e = Scene::from_toml(&one, "g.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("particles.lattice") && e.contains("dimension 2 or 3"),
+        "{e}"
     );
 }

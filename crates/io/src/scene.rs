@@ -339,6 +339,10 @@ pub enum RiemannLattice {
     /// Close-packed layers normal to x: a triangular lattice in 2D (every other layer offset
     /// by half a transverse spacing), fcc in 3D (triangular layers in ABC stacking).
     ClosePacked,
+    /// A relaxed disordered arrangement (2D and 3D): copies of one periodic tile per side,
+    /// relaxed from random points by a damped SPH pressure force until the density sum is flat
+    /// (`src/glass.rs`). No flat layers, and no lattice noise for the flow to ring with.
+    Glass,
 }
 
 /// One explicit geodesic particle.
@@ -772,7 +776,7 @@ impl Scene {
                 right,
                 perturbation,
                 boundary_supports,
-                ..
+                lattice,
             } => {
                 if dust {
                     return Err(bad(
@@ -833,6 +837,18 @@ impl Scene {
                         boundary_supports.to_string(),
                         "held end layers need an open x axis (domain.periodic[0] is true)",
                     ));
+                }
+                if *lattice == RiemannLattice::Glass {
+                    let transverse_periodic =
+                        (1..self.dimension).all(|k| dom.periodic.get(k).copied().unwrap_or(false));
+                    if self.dimension == 1 || !transverse_periodic {
+                        return Err(bad(
+                            "particles.lattice",
+                            "glass".into(),
+                            "a glass is relaxed in a periodic tile: it needs dimension 2 or 3 \
+                             with every transverse axis periodic",
+                        ));
+                    }
                 }
             }
             ParticlesSpec::Uniform {

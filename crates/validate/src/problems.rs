@@ -16,6 +16,7 @@ const GAMMA: f64 = 5.0 / 3.0;
 pub(crate) fn all() -> Vec<(&'static str, Problem)> {
     vec![
         ("marti_mueller_1_1d", mm1_1d),
+        ("marti_mueller_1_2d", mm1_2d),
         ("marti_mueller_1_3d", mm1_3d),
         ("marti_mueller_2_1d", mm2_1d),
         ("tangential_velocity_1d", tangential_1d),
@@ -32,7 +33,10 @@ pub(crate) fn all() -> Vec<(&'static str, Problem)> {
 /// currently fails its thresholds (docs/validation.md) and is reported by the full suite, not
 /// hidden by a loosened threshold.
 pub(crate) fn in_quick(name: &str) -> bool {
-    !matches!(name, "marti_mueller_1_3d" | "marti_mueller_2_1d" | "michel")
+    !matches!(
+        name,
+        "marti_mueller_1_2d" | "marti_mueller_1_3d" | "marti_mueller_2_1d" | "michel"
+    )
 }
 
 /// Least-squares slope of ln(err) against ln(x), negated: err ~ x^-order.
@@ -192,13 +196,15 @@ pub(crate) fn riemann_scene_with(c: &RiemannCase, count_left: usize, k: &Knobs) 
     let (lo, hi, periodic) = if c.dim == 1 {
         (f(c.lo), f(c.hi), "false".to_owned())
     } else {
-        // Right-state lattice spacing a_R = a_L (n_L / n_R)^(1/3); transverse width a multiple of it.
-        let a_r = nu_spacing * (c.left[0] / c.right[0]).cbrt();
-        let w = c.width_cells * a_r;
+        // Right-state volume spacing a_R = a_L (n_L / n_R)^(1/D); the transverse width a
+        // multiple of it.
+        let a_r = nu_spacing * (c.left[0] / c.right[0]).powf(1.0 / c.dim as f64);
+        let w = f(c.width_cells * a_r);
+        let t = c.dim - 1;
         (
-            format!("{}, 0.0, 0.0", f(c.lo)),
-            format!("{}, {}, {}", f(c.hi), f(w), f(w)),
-            "false, true, true".to_owned(),
+            format!("{}{}", f(c.lo), ", 0.0".repeat(t)),
+            format!("{}{}", f(c.hi), format!(", {w}").repeat(t)),
+            format!("false{}", ", true".repeat(t)),
         )
     };
     let st = |s: [f64; 4]| {
@@ -520,7 +526,11 @@ fn physical_check(sec: &mut Section, runs: &[RiemannRun]) {
 
 pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
     RiemannCase {
-        key: if dim == 1 { "mm1_1d" } else { "mm1_3d" },
+        key: match dim {
+            1 => "mm1_1d",
+            2 => "mm1_2d",
+            _ => "mm1_3d",
+        },
         dim,
         left: [10.0, 40.0 / 3.0, 0.0, 0.0],
         right: [1.0, 1e-6, 0.0, 0.0],
@@ -539,8 +549,11 @@ pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
         // the rarefaction's layers outrun their kernels and stall (the plateau 20-60% too
         // dense) and a shocked shell is sampled at the uncompressed transverse spacing
         // (docs/multid-shocks.md). Close-packed layers, perturbed, avoid both.
-        lattice: if dim == 1 { "cubic" } else { "close_packed" },
-        perturbation: if dim == 1 { 0.0 } else { 0.2 },
+        // Glass (relaxed, disordered) rather than close-packed layers with a random
+        // displacement: the displacement's density noise (6% in 2D) rang in the left state
+        // for the whole run; a glass starts at 0.1% (docs/multid-shocks.md).
+        lattice: if dim == 1 { "cubic" } else { "glass" },
+        perturbation: 0.0,
         // In 3D the right state's kernel (its spacing is 2.15 times the left's) is wider than
         // the shocked shell; full conductivity spreads heat a kernel ahead of the shock. 0.1 (as
         // Phantom's GR runs) gave L1(n) 0.270 against 0.318 at 42k; below about 0.03 the first
@@ -582,46 +595,94 @@ fn mm1_1d(ctx: &Ctx) -> Result<Section, String> {
     riemann_finish(ctx, &c, &runs, &sol, sec)
 }
 
+fn mm1_2d(ctx: &Ctx) -> Result<Section, String> {
+    mm1_multi_d(ctx, 2)
+}
+
 fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
-    let c = mm1_case(3);
-    // With the cross-section fixed at 10 x 10 right-state spacings, the fluid particle number
-    // is proportional to count_left: 42, 83 and 166 give about 21,000, 42,000 and 85,000
-    // (Phantom's runs in issue 11 had 44,000 and 88,000 fluid particles), plus 8% held.
-    let (runs, sol) = riemann_runs(ctx, &c, &[42, 83, 166])?;
+    mm1_multi_d(ctx, 3)
+}
+
+/// Martí & Müller problem 1 in 2D or 3D: the same tube, lattices and solver choices; the 3D
+/// targets are issue 11's (two thirds of Phantom's GR mode), the 2D ones the same figures at
+/// the same count_left (see the section text for the derivation).
+fn mm1_multi_d(ctx: &Ctx, dim: usize) -> Result<Section, String> {
+    let c = mm1_case(dim);
+    // The cross-section is fixed at 10 right-state spacings (10 x 10 in 3D), so the fluid
+    // particle number is proportional to count_left: in 3D 42, 83 and 166 give about 21,000,
+    // 42,000 and 85,000 (Phantom's runs in issue 11 had 44,000 and 88,000 fluid particles),
+    // plus 8% held; in 2D about 1,500, 2,900 and 5,800.
+    let (mid, fine) = (83, 166);
+    let (runs, sol) = riemann_runs(ctx, &c, &[42, mid, fine])?;
     let o = orders(&runs);
     let mut sec = Section {
-        title: "Martí & Müller problem 1, 3D".into(),
+        title: format!("Martí & Müller problem 1, {dim}D"),
         ..Section::default()
     };
+    let cross = if dim == 3 {
+        "a periodic square cross-section 10 right-state spacings wide"
+    } else {
+        "a periodic width of 10 right-state spacings"
+    };
+    let neighbours = if dim == 3 { 113 } else { 28 };
     let _ = writeln!(
         sec.body,
         "As the 1D problem, in a tube x in [0, 1] between held end layers two kernel supports \
          thick (`boundary_supports = 2`; particle counts are fluid + held, the comparisons are at \
-         equal fluid particle number) with a periodic square cross-section 10 \
-         right-state spacings wide: close-packed (fcc) lattices with layers normal to x, each \
-         particle displaced at random by up to 0.2 of its side's smallest spacing, equal baryon \
-         number per particle; M6 kernel with eta = 1.0 (about 113 neighbours, as Phantom's runs); \
+         equal count_left, so equal particles per length along x) with {cross}; each side a \
+         glass (`lattice = \"glass\"`: copies of one periodic tile relaxed from random points by \
+         a damped SPH pressure force, density rms about 1e-3), equal baryon number per particle; M6 kernel with eta = 1.0 (about {neighbours} neighbours); \
          conductivity alpha_u = 0.1 (Phantom's value; the scene default is 1); viscosity and \
          conductivity on van Leer-limited jumps reconstructed to each pair's midpoint \
          (`reconstruction = \"van_leer\"`, kernel-gradient slopes). \
          L1 over x in [0.1, 0.9] (|x - x0| < 0.4), volume-weighted. Exact shell density {:.4}.\n\n{}\nOrders (per \
-         linear resolution along x): n {:.2}, v {:.2}, P {:.2}.\n\nPhantom's GR mode on this kind \
-         of machine (issue 11; constant alpha = 1, close-packed lattices, fixed end layers; the same \
-         volume-weighted L1 over |x - x0| < 0.4 at t = 0.4): about 44,000 particles: L1 n 0.206, \
-         v 0.029, P 0.109, shell peak 4.45. The targets are two thirds of these.\n",
+         linear resolution along x): n {:.2}, v {:.2}, P {:.2}.\n",
         sol.rho_right_star,
         riemann_table(&runs, false),
         o[0],
         o[1],
         o[2]
     );
-    let at = |target: usize| {
+    if dim == 3 {
+        let _ = writeln!(
+            sec.body,
+            "Phantom's GR mode on this kind of machine (issue 11; constant alpha = 1, close-packed \
+             lattices, fixed end layers; the same volume-weighted L1 over |x - x0| < 0.4 at \
+             t = 0.4): about 44,000 particles: L1 n 0.206, v 0.029, P 0.109, shell peak 4.45. The \
+             targets are two thirds of these.\n"
+        );
+    } else {
+        let _ = writeln!(
+            sec.body,
+            "Targets: the 3D problem's at the same count_left. The solution varies along x only, \
+             and the L1 error of an SPH shock tube is set by the number of particles per length \
+             along x (h / a fixed by eta): with equal baryon number per particle, the same \
+             count_left gives the left state the same volume spacing a_L = 0.5 / count_left in \
+             2D as in 3D, so count_left 83 (2D) stands where count_left 83 (3D, 42k particles) \
+             stands. The right state is coarser relative to the left in 2D (a_R / a_L = 10^(1/2) \
+             = 3.16 against 10^(1/3) = 2.15), and so is the shocked shell (1.40 a_L against \
+             1.26 a_L), so these targets are, if anything, harder in 2D.\n"
+        );
+    }
+    let at = |count: usize| {
         runs.iter()
-            .min_by_key(|r| (r.fluid() as i64 - target as i64).abs())
-            .ok_or("no runs".to_owned())
+            .find(|r| r.count_left == count)
+            .ok_or("a resolution is missing".to_owned())
     };
-    let (r44, r88) = (at(44_000)?, at(88_000)?);
-    let why = "two thirds of Phantom's GR mode at about equal particle number (issue 11)";
+    let (r44, r88) = (at(mid)?, at(fine)?);
+    let (why, why_shell, why_fine) = if dim == 3 {
+        (
+            "two thirds of Phantom's GR mode at about equal particle number (issue 11)",
+            "Phantom's GR mode reaches 4.45 of the exact 5.07 at 44k (issue 11)",
+            "issue 11's target at about 88k (Phantom's GR mode: 0.11 there)",
+        )
+    } else {
+        (
+            "the 3D target at equal particles per length along x (count_left 83)",
+            "the 3D target at equal particles per length along x",
+            "the 3D target at equal particles per length along x (count_left 166)",
+        )
+    };
     for (k, lim, name) in [(0, 0.14, "L1(n)"), (1, 0.019, "L1(v)"), (2, 0.073, "L1(P)")] {
         sec.checks.push(Check::new(
             &format!("{name}, {} particles", r44.fluid()),
@@ -636,14 +697,14 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
         r44.shell_peak,
         Cmp::AtLeast,
         4.5,
-        "Phantom's GR mode reaches 4.45 of the exact 5.07 at 44k (issue 11)",
+        why_shell,
     ));
     sec.checks.push(Check::new(
         &format!("L1(n), {} particles", r88.fluid()),
         r88.l1[0],
         Cmp::AtMost,
         0.085,
-        "issue 11's target at about 88k (Phantom's GR mode: 0.11 there)",
+        why_fine,
     ));
     sec.checks.push(Check::new(
         "order of L1(n)",
@@ -652,6 +713,7 @@ fn mm1_3d(ctx: &Ctx) -> Result<Section, String> {
         0.8,
         "issue 11's target: close to the first order of a shock-dominated error",
     ));
+    physical_check(&mut sec, &runs);
     sec.plots.push(riemann_plot(ctx, &c, r88, &sol, false)?);
     Ok(sec)
 }
