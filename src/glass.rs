@@ -17,8 +17,9 @@
 //! Every step is a parallel loop over particles with each particle's sums taken in the sorted
 //! order of its neighbour list, so the result does not depend on the number of threads.
 
+use crate::setup::wendland_kernel;
 use grsph_io::scene::KernelKind;
-use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, Wendland, WendlandOrder};
+use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, Wendland};
 use grsph_neighbors::{BoxDomain, build_neighbor_list};
 use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -56,20 +57,12 @@ pub(crate) fn tile(
     match (d, kind) {
         (2, KernelKind::M4) => relax::<CubicSpline, 2>(CubicSpline, lengths, eta, rng),
         (2, KernelKind::M6) => relax::<QuinticSpline, 2>(QuinticSpline, lengths, eta, rng),
-        (2, k) => relax::<Wendland, 2>(wendland(k), lengths, eta, rng),
+        (2, k) => relax::<Wendland, 2>(wendland_kernel(k), lengths, eta, rng),
         (3, KernelKind::M4) => relax::<CubicSpline, 3>(CubicSpline, lengths, eta, rng),
         (3, KernelKind::M6) => relax::<QuinticSpline, 3>(QuinticSpline, lengths, eta, rng),
-        (3, k) => relax::<Wendland, 3>(wendland(k), lengths, eta, rng),
+        (3, k) => relax::<Wendland, 3>(wendland_kernel(k), lengths, eta, rng),
         _ => Err(format!("a glass needs dimension 2 or 3, not {d}")),
     }
-}
-
-fn wendland(kind: KernelKind) -> Wendland {
-    Wendland::new(match kind {
-        KernelKind::WendlandC4 => WendlandOrder::C4,
-        KernelKind::WendlandC6 => WendlandOrder::C6,
-        _ => WendlandOrder::C2,
-    })
 }
 
 fn relax<K: Kernel, const D: usize>(

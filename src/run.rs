@@ -14,7 +14,7 @@ use grsph_io::scene::{
     SpacetimeSpec,
 };
 use grsph_io::{Diagnostics, DiagnosticsRow, Scene, Snapshot};
-use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, Wendland, WendlandOrder};
+use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, Wendland};
 use grsph_metric::{
     Flrw, KerrBoyerLindquist, KerrSchild, Metric, Minkowski, OrbitSense, SchwarzschildIsotropic,
     kerr_circular_omega,
@@ -240,7 +240,6 @@ fn by_kernel<M: Metric, E: Eos, const D: usize>(
     scene: &Scene,
     opts: &RunOptions,
 ) -> Result<RunSummary, RunError> {
-    let wendland = |order| Wendland::new(order);
     match scene.kernel.kind {
         KernelKind::M4 => {
             by_dissipation::<M, CubicSpline, E, D>(metric, CubicSpline, eos, scene, opts)
@@ -248,27 +247,10 @@ fn by_kernel<M: Metric, E: Eos, const D: usize>(
         KernelKind::M6 => {
             by_dissipation::<M, QuinticSpline, E, D>(metric, QuinticSpline, eos, scene, opts)
         }
-        KernelKind::WendlandC2 => by_dissipation::<M, Wendland, E, D>(
-            metric,
-            wendland(WendlandOrder::C2),
-            eos,
-            scene,
-            opts,
-        ),
-        KernelKind::WendlandC4 => by_dissipation::<M, Wendland, E, D>(
-            metric,
-            wendland(WendlandOrder::C4),
-            eos,
-            scene,
-            opts,
-        ),
-        KernelKind::WendlandC6 => by_dissipation::<M, Wendland, E, D>(
-            metric,
-            wendland(WendlandOrder::C6),
-            eos,
-            scene,
-            opts,
-        ),
+        KernelKind::WendlandC2 | KernelKind::WendlandC4 | KernelKind::WendlandC6 => {
+            let kernel = crate::setup::wendland_kernel(scene.kernel.kind);
+            by_dissipation::<M, Wendland, E, D>(metric, kernel, eos, scene, opts)
+        }
     }
 }
 

@@ -32,6 +32,18 @@ pub(crate) fn kernel_support(kind: grsph_io::scene::KernelKind) -> f64 {
     }
 }
 
+/// The run-time Wendland kernel of a scene's kernel choice (C2 for the B-splines, which never
+/// ask: callers match M4 and M6 first).
+pub(crate) fn wendland_kernel(kind: grsph_io::scene::KernelKind) -> grsph_kernel::Wendland {
+    use grsph_io::scene::KernelKind;
+    use grsph_kernel::WendlandOrder;
+    grsph_kernel::Wendland::new(match kind {
+        KernelKind::WendlandC4 => WendlandOrder::C4,
+        KernelKind::WendlandC6 => WendlandOrder::C6,
+        KernelKind::WendlandC2 | KernelKind::M4 | KernelKind::M6 => WendlandOrder::C2,
+    })
+}
+
 /// Lattice positions and particle volume for a generator, in dimension `d`.
 /// sqrt(gamma) W at a point for a state: the factor from rest-frame to computing-frame density.
 pub(crate) type FrameFactor<'a> = &'a dyn Fn(&[f64; 3], &FluidState) -> Result<f64, RunError>;

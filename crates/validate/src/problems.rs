@@ -29,9 +29,10 @@ pub(crate) fn all() -> Vec<(&'static str, Problem)> {
 }
 
 /// The `--quick` subset that CI runs (about 3 minutes on 2 cores): the cheap problems whose
-/// thresholds pass. The 3D and strong-blast runs are too costly for CI; Michel accretion
-/// currently fails its thresholds (docs/validation.md) and is reported by the full suite, not
-/// hidden by a loosened threshold.
+/// thresholds pass. The 3D and strong-blast runs are too costly for CI; Michel accretion and
+/// the 2D Martí & Müller tube (about a minute) currently fail some of their thresholds
+/// (docs/validation.md, docs/multid-shocks.md) and are reported by the full suite, not hidden
+/// by a loosened threshold.
 pub(crate) fn in_quick(name: &str) -> bool {
     !matches!(
         name,
