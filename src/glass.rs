@@ -7,7 +7,7 @@
 //! N_a = sum_b W(r_ab, h) (self term included) through the scene's kernel, an isothermal
 //! pressure P = N, and the Newtonian SPH pressure force
 //!   dv_a/dt = -sum_b (P_a / N_a^2 + P_b / N_b^2) grad_a W(r_ab, h)
-//! (Monaghan 1992, ARA&A 30, 543, eq. 3.3 with equal masses), integrated with damped dynamics
+//! (Monaghan 1992, ARA&A 30, 543, section 3, for equal masses), integrated with damped dynamics
 //! (each step's velocity multiplied by `DAMPING`). A uniform arrangement is the force's
 //! equilibrium, so the relaxation removes exactly the density noise the real equations would
 //! turn into sound waves; being disordered, a glass has no flat layers for a rarefaction to stall
