@@ -90,7 +90,7 @@ enum Command {
     },
 }
 
-fn load(scene: &str) -> Result<(Scene, String), String> {
+fn load(scene: &str) -> Result<(grsph::io::ValidScene, String), String> {
     if let Some(text) = grsph::scenes::builtin(scene) {
         let s = Scene::from_toml(text, &format!("built-in scene {scene}"))
             .map_err(|e| e.to_string())?;
@@ -217,7 +217,7 @@ fn main() -> ExitCode {
         Command::Scenes => {
             for (name, text) in grsph::scenes::BUILTIN {
                 let desc = Scene::from_toml(text, name)
-                    .map(|s| s.description)
+                    .map(|s| s.into_scene().description)
                     .unwrap_or_default();
                 println!("{name:32} {desc}");
             }

@@ -323,18 +323,16 @@ fn more_threads_than_cores_are_capped_with_a_warning() {
     assert!(err.contains("--threads 3000 is more than the"), "{err}");
 }
 
-/// A scene edited after parsing (its fields are public) is validated again by `run`: Marti &
-/// Mueller 1 switched to dust is refused naming the key, where the dispatch used to reach an
-/// `unreachable!` and panic.
+/// A scene edited after parsing cannot reach `run` unvalidated: `run` takes a `ValidScene`,
+/// which reads as a `Scene` but cannot be changed in place (editing one does not compile), so
+/// an edit goes through `into_scene` and `into_valid` again. Marti & Mueller 1 switched to
+/// dust is refused there naming the keys, where the dispatch used to reach an `unreachable!`
+/// and panic (issue 12).
 #[test]
-fn a_scene_edited_after_parsing_is_validated_by_run() {
+fn a_scene_edited_after_parsing_is_validated_again() {
     let text = grsph::scenes::builtin("marti_mueller_1").unwrap();
-    let mut s = scene(text);
+    let mut s = scene(text).into_scene();
     s.eos = grsph::io::scene::EosSpec::Dust;
-    let dir = tmp("edited");
-    let e = run(&s, &opts(&dir, text, Some(1), false))
-        .unwrap_err()
-        .to_string();
+    let e = s.into_valid("edited").unwrap_err().to_string();
     assert!(e.contains("particles.kind") && e.contains("dust"), "{e}");
-    assert!(!dir.exists(), "nothing is written for a refused scene");
 }

@@ -286,6 +286,22 @@ fn bad_input_gets_a_clear_error_and_no_output() {
         &good.replace("count_left = 100", "count_left = 0"),
         &["particles.count_left", "empty"],
     );
+    // Every invalid value in the file is named at once, not the first only (issue 12).
+    rejects(
+        "several",
+        &(good
+            .replace("n = 0.5", "n = -0.5")
+            .replace("gamma = 1.4", "gamma = 2.5")
+            .replace("count_left = 100", "count_left = 0")
+            + "[integrator]\ncourant = -0.3\n"),
+        &[
+            "several.toml: 4 invalid values",
+            "eos.gamma = 2.5",
+            "particles.count_left = 0",
+            "particles.right.n = -0.5",
+            "integrator.courant = -0.3",
+        ],
+    );
     let horizon = r#"
 name = "plunge"
 dimension = 3
@@ -491,4 +507,46 @@ center = [0.5, 0.5, 0.0]
     let hot = snap.p.iter().filter(|&&p| p > 1.0).count();
     // Lattice points within r = 0.2 of the centre: about pi 0.2^2 / 0.05^2 = 50.
     assert!((40..=60).contains(&hot), "{hot} hot particles");
+}
+
+/// A restart checks the spacetime's parameters, not only its name: a checkpoint written on
+/// Kerr with M = 1, a = 0.9 restarted on a different mass or spin is refused naming both
+/// (issue 12).
+#[test]
+fn a_restart_on_another_mass_or_spin_is_refused() {
+    let text = grsph::scenes::builtin("circular_orbit_kerr").unwrap();
+    let scene = Scene::from_toml(text, "orbit").unwrap();
+    let first = tmp("kerr_first");
+    let s = run(&scene, &opts(&first, text, Some(3), true)).unwrap();
+    let mut ok = 0;
+    for (key, from, to) in [
+        ("mass", "mass = 1.0", "mass = 1.5"),
+        ("spin", "spin = 0.9", "spin = 0.5"),
+    ] {
+        assert!(text.contains(from), "{key}: the built-in scene sets {from}");
+        let start = text.find("[particles]").unwrap();
+        let end = text[start + 1..]
+            .find("\n[")
+            .map_or(text.len(), |i| start + 1 + i);
+        let restart = format!(
+            "{}[particles]\nkind = \"from_snapshot\"\npath = \"{}\"\n{}",
+            &text[..start],
+            s.checkpoint.display(),
+            &text[end..]
+        )
+        .replace(from, to);
+        let scene = Scene::from_toml(&restart, key).unwrap_or_else(|e| panic!("{key}: {e}"));
+        let e = run(
+            &scene,
+            &opts(&tmp(&format!("kerr_{key}")), &restart, Some(3), true),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("the snapshot was run on") && e.contains(to.split(" = ").nth(1).unwrap()),
+            "{key}: {e}"
+        );
+        ok += 1;
+    }
+    assert_eq!(ok, 2);
 }

@@ -239,7 +239,7 @@ pub struct Rendered {
 }
 
 /// The scene a snapshot was written by (its `scene` attribute).
-fn scene_of(s: &Snapshot) -> Result<Scene, RenderError> {
+fn scene_of(s: &Snapshot) -> Result<grsph_io::ValidScene, RenderError> {
     Scene::from_toml(&s.scene, "the snapshot's scene").map_err(|e| {
         RenderError::Snapshot(format!(
             "cannot read the scene stored in the snapshot (needed for its kernel and spacetime): {e}"
@@ -588,7 +588,7 @@ fn exact_profile(scene: &Scene, t: f64) -> Option<Box<dyn Fn(f64) -> [f64; 3]>> 
         return None;
     };
     let state = |s: &grsph_io::scene::FluidState| grsph_exact::riemann::State {
-        rho: s.n,
+        n: s.n,
         p: s.p,
         v: s.v[0],
         vt: s.v[1],
@@ -603,7 +603,7 @@ fn exact_profile(scene: &Scene, t: f64) -> Option<Box<dyn Fn(f64) -> [f64; 3]>> 
         } else {
             r
         };
-        [st.rho, st.v, st.p]
+        [st.n, st.v, st.p]
     }))
 }
 
@@ -710,11 +710,7 @@ mod tests {
         let right = grsph_exact::riemann::State::normal(1.0, 1e-6, 0.0);
         let sol = grsph_exact::riemann::solve(5.0 / 3.0, left, right).unwrap();
         let x = 0.5 + 0.4 * 0.5 * (sol.v_star + 0.83);
-        assert_eq!(
-            f(x)[0].to_bits(),
-            sol.rho_right_star.to_bits(),
-            "at x = {x}"
-        );
+        assert_eq!(f(x)[0].to_bits(), sol.n_right_star.to_bits(), "at x = {x}");
         let orbit = Scene::from_toml(crate::scenes::builtin("circular_orbit_kerr").unwrap(), "o");
         assert!(exact_profile(&orbit.unwrap(), 1.0).is_none());
     }

@@ -104,94 +104,116 @@ pub(super) fn run_dust<M: Metric>(
         ParticlesSpec::Geodesics { list, orbits } => geodesic_start(&metric, scene, list, orbits)?,
         _ => unreachable!("validated: dust needs geodesics or a snapshot"),
     };
-    let mut sys = Geodesics { metric };
     let mut st = start.state;
-    // Dust has no solver guesses; checkpoints carry zeros so that they stay restartable.
-    let n_dust = st.len();
-    let nu = start.nu.clone();
-    let mut step_fn = |sys: &mut Geodesics<M>,
-                       t: f64,
-                       dt: f64,
-                       st: &mut State,
-                       ws: &mut Workspace<State>,
-                       k0: &State| {
-        // Geodesic forces are smooth in the momenta: the implicit, symmetric leapfrog applies.
-        integrate_step(scene.integrator.kind, true, sys, t, dt, st, ws, k0)
+    let from = LoopStart {
+        t: start.t,
+        step: start.step,
+        ids: start.ids,
+        nu: start.nu,
     };
-    let max_dt = scene.integrator.fixed_dt.unwrap_or(scene.integrator.max_dt);
-    time_loop(
+    let mut sim = DustSim {
+        sys: Geodesics { metric },
         scene,
-        opts,
-        passes,
-        start.t,
-        start.step,
-        start.ids.clone(),
-        start.nu.clone(),
-        &mut sys,
-        &mut st,
-        |sys, t, st, rates| sys.rhs(t, st, rates),
-        |_, _| max_dt,
-        &mut step_fn,
-        |sys: &Geodesics<M>| {
-            let _ = sys;
-            (vec![0.0; n_dust], vec![0.0; n_dust])
-        },
-        |_, st| {
-            let n = st.len();
-            Snapshot {
-                x: (0..n)
-                    .map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]])
-                    .collect(),
-                v: vec![[0.0; 3]; n],
-                s: (0..n)
-                    .map(|a| [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]])
-                    .collect(),
-                nu: nu.clone(),
-                n_comp: vec![0.0; n],
-                n: vec![0.0; n],
-                u: vec![0.0; n],
-                p: vec![0.0; n],
-                h: vec![0.0; n],
-                e: st.e.clone(),
-                theta: vec![0.0; n],
-                alpha_av: vec![0.0; n],
-                ..Snapshot::default()
-            }
-        },
-        |sys, t, st| {
-            // W = sqrt(1 + gamma^ij S_i S_j) for dust (S_i = U_i).
-            let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-            for a in 0..st.len() {
-                let split = sys.metric.split(&[t, st.x[0][a], st.x[1][a], st.x[2][a]]);
-                let s = [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]];
-                let mut s2 = 0.0;
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s2 += split.gamma_up[i][j] * s[i] * s[j];
-                    }
-                }
-                let w = (1.0 + s2).sqrt();
-                lo = lo.min(w);
-                hi = hi.max(w);
-            }
-            (lo, hi, 0)
-        },
-        |_| &[],
+        count: st.len(),
+    };
+    time_loop(scene, opts, passes, from, &mut sim, &mut st)
+}
+
+/// Dust as the time loop drives it: geodesics of the scene's spacetime.
+struct DustSim<'s, M> {
+    sys: Geodesics<M>,
+    scene: &'s Scene,
+    /// The particle count (dust particles are never added or removed).
+    count: usize,
+}
+
+impl<M: Metric> Simulation for DustSim<'_, M> {
+    fn rhs(&mut self, t: f64, st: &State, rates: &mut State) -> Result<(), grsph_sph_gr::SphError> {
+        self.sys.rhs(t, st, rates)
+    }
+
+    fn time_step(&self, _rates: &State) -> f64 {
+        let it = &self.scene.integrator;
+        it.fixed_dt.unwrap_or(it.max_dt)
+    }
+
+    fn step(
+        &mut self,
+        t: f64,
+        dt: f64,
+        st: &mut State,
+        ws: &mut Workspace<State>,
+        k0: &State,
+    ) -> Result<(), StepError<grsph_sph_gr::SphError>> {
+        // Geodesic forces are smooth in the momenta: the implicit, symmetric leapfrog applies.
+        let kind = self.scene.integrator.kind;
+        integrate_step(kind, true, &mut self.sys, t, dt, st, ws, k0)
+    }
+
+    fn guesses(&self) -> (Vec<f64>, Vec<f64>) {
+        // Dust has no solver guesses; checkpoints carry zeros so that they stay restartable.
+        (vec![0.0; self.count], vec![0.0; self.count])
+    }
+
+    fn snapshot(&self, st: &State, nu: &[f64]) -> Snapshot {
+        let n = st.len();
+        Snapshot {
+            x: (0..n)
+                .map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]])
+                .collect(),
+            v: vec![[0.0; 3]; n],
+            s: (0..n)
+                .map(|a| [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]])
+                .collect(),
+            nu: nu.to_vec(),
+            n_comp: vec![0.0; n],
+            n: vec![0.0; n],
+            u: vec![0.0; n],
+            p: vec![0.0; n],
+            h: vec![0.0; n],
+            e: st.e.clone(),
+            theta: vec![0.0; n],
+            alpha_av: vec![0.0; n],
+            ..Snapshot::default()
+        }
+    }
+
+    fn stats(&self, t: f64, st: &State) -> (f64, f64, u64) {
+        let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+        for a in 0..st.len() {
+            let split = self
+                .sys
+                .metric
+                .split(&[t, st.x[0][a], st.x[1][a], st.x[2][a]]);
+            let s = [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]];
+            let (w, _) = grsph_sph_gr::dust_lorentz(&split.gamma_up, &s);
+            lo = lo.min(w);
+            hi = hi.max(w);
+        }
+        (lo, hi, 0)
+    }
+
+    fn held(&self) -> &[bool] {
+        &[]
+    }
+
+    fn boundary(
+        &mut self,
+        _t: f64,
+        _step_no: u64,
+        _st: &mut State,
+        _ids: &mut Vec<u64>,
+        _nu: &mut Vec<f64>,
+    ) -> Result<bool, RunError> {
         // Test particles are never added or removed.
-        |_, _, _, _, _, _| Ok(false),
-    )
+        Ok(false)
+    }
 }
 
 /// e = v^i S_i + alpha / W for dust (eq. 32 with u = 0, h = 1), W = sqrt(1 + gamma^ij S_i S_j).
 pub(super) fn dust_energy<M: Metric>(metric: &M, ev: &[f64; 4], s: &[f64; 3]) -> f64 {
     let split = metric.split(ev);
-    let mut s_up = [0.0; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            s_up[i] += split.gamma_up[i][j] * s[j];
-        }
-    }
-    let w = (1.0 + (0..3).map(|i| s_up[i] * s[i]).sum::<f64>()).sqrt();
+    let (w, s_up) = grsph_sph_gr::dust_lorentz(&split.gamma_up, s);
     let vs: f64 = (0..3)
         .map(|i| (split.alpha * s_up[i] / w - split.beta_up[i]) * s[i])
         .sum();

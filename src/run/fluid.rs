@@ -143,59 +143,93 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
         sys.derived.h = h;
         sys.derived.p_guess = p;
     }
-    let mut step_fn = |sys: &mut Sph<M, K, E, Dm, D>,
-                       t: f64,
-                       dt: f64,
-                       st: &mut State,
-                       ws: &mut Workspace<State>,
-                       k0: &State|
-     -> Result<(), StepError<grsph_sph_gr::SphError>> {
+    let from = LoopStart {
+        t: start.t,
+        step: start.step,
+        ids: start.ids,
+        nu: sys.nu.clone(),
+    };
+    let mut sim = FluidSim { sys, scene, inflow };
+    time_loop(scene, opts, passes, from, &mut sim, &mut st)
+}
+
+/// The fluid as the time loop drives it: the SPH system, its scene, and Michel's inflow
+/// boundary where the scene has one.
+struct FluidSim<'s, M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> {
+    sys: Sph<M, K, E, Dm, D>,
+    scene: &'s Scene,
+    inflow: Option<crate::michel::MichelInflow>,
+}
+
+impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulation
+    for FluidSim<'_, M, K, E, Dm, D>
+{
+    fn rhs(&mut self, t: f64, st: &State, rates: &mut State) -> Result<(), grsph_sph_gr::SphError> {
+        self.sys.rhs(t, st, rates)
+    }
+
+    fn time_step(&self, rates: &State) -> f64 {
+        self.sys.timestep(rates, &control(self.scene))
+    }
+
+    fn step(
+        &mut self,
+        t: f64,
+        dt: f64,
+        st: &mut State,
+        ws: &mut Workspace<State>,
+        k0: &State,
+    ) -> Result<(), StepError<grsph_sph_gr::SphError>> {
         // Viscosity acts only between approaching pairs, which defeats the implicit leapfrog
         // iteration: fluids use the explicit kick-drift-kick.
-        let r = integrate_step(scene.integrator.kind, false, sys, t, dt, st, ws, k0);
-        sys.wrap_positions(st);
+        let kind = self.scene.integrator.kind;
+        let r = integrate_step(kind, false, &mut self.sys, t, dt, st, ws, k0);
+        self.sys.wrap_positions(st);
         r
-    };
-    let nu_start = sys.nu.clone();
-    time_loop(
-        scene,
-        opts,
-        passes,
-        start.t,
-        start.step,
-        start.ids.clone(),
-        nu_start,
-        &mut sys,
-        &mut st,
-        |sys, t, st, rates| sys.rhs(t, st, rates),
-        |sys, rates| sys.timestep(rates, &control(scene)),
-        &mut step_fn,
-        |sys| (sys.derived.h.clone(), sys.derived.p_guess.clone()),
-        |sys, st| fluid_snapshot(sys, st),
-        |sys, _, _| {
-            let d = &sys.derived;
-            let (lo, hi) = d
-                .lorentz
-                .iter()
-                .fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
-            (lo, hi, d.con2prim_iterations)
-        },
-        |sys| sys.held(),
-        |sys, t, step_no, st, ids, nu| {
-            let changed = match &mut inflow {
-                Some(b) => b.apply(sys, t, st, ids, nu)?,
-                None => false,
-            };
-            // Keyed on the step number (not on the lists' history) so that a run restarted
-            // from a checkpoint reorders on the same steps and stays bitwise identical.
-            if step_no % REORDER_EVERY == 0 {
-                let perm = sys.reorder_morton(st);
-                grsph_sph_gr::permute(perm, ids);
-                grsph_sph_gr::permute(perm, nu);
-            }
-            Ok(changed)
-        },
-    )
+    }
+
+    fn guesses(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.sys.derived.h.clone(), self.sys.derived.p_guess.clone())
+    }
+
+    fn snapshot(&self, st: &State, _nu: &[f64]) -> Snapshot {
+        fluid_snapshot(&self.sys, st)
+    }
+
+    fn stats(&self, _t: f64, _st: &State) -> (f64, f64, u64) {
+        let d = &self.sys.derived;
+        let (lo, hi) = d
+            .lorentz
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
+        (lo, hi, d.con2prim_iterations)
+    }
+
+    fn held(&self) -> &[bool] {
+        self.sys.held()
+    }
+
+    fn boundary(
+        &mut self,
+        t: f64,
+        step_no: u64,
+        st: &mut State,
+        ids: &mut Vec<u64>,
+        nu: &mut Vec<f64>,
+    ) -> Result<bool, RunError> {
+        let changed = match &mut self.inflow {
+            Some(b) => b.apply(&mut self.sys, t, st, ids, nu)?,
+            None => false,
+        };
+        // Keyed on the step number (not on the lists' history) so that a run restarted
+        // from a checkpoint reorders on the same steps and stays bitwise identical.
+        if step_no.is_multiple_of(REORDER_EVERY) {
+            let perm = self.sys.reorder_morton(st);
+            grsph_sph_gr::permute(perm, ids);
+            grsph_sph_gr::permute(perm, nu);
+        }
+        Ok(changed)
+    }
 }
 
 /// Fluid particles are re-sorted along a Morton curve every this many steps (and the

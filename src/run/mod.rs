@@ -13,7 +13,7 @@ use grsph_io::scene::{
     EosSpec, GradientKind, IntegratorKind, KernelKind, ParticlesSpec, ReconstructionKind, Sense,
     SpacetimeSpec,
 };
-use grsph_io::{Diagnostics, DiagnosticsRow, Scene, Snapshot};
+use grsph_io::{Diagnostics, DiagnosticsRow, Scene, Snapshot, ValidScene};
 use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, Wendland};
 use grsph_metric::{
     Flrw, KerrBoyerLindquist, KerrSchild, Metric, Minkowski, OrbitSense, SchwarzschildIsotropic,
@@ -118,9 +118,9 @@ pub fn resolve_passes(scene: &Scene) -> ActivePasses {
     }
 }
 
-/// Runs a scene (validated again first: a scene edited after parsing gets the same errors
-/// as its file would).
-pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
+/// Runs a validated scene (a scene edited in code is validated again by
+/// [`Scene::into_valid`] before it can run).
+pub fn run(scene: &ValidScene, opts: &RunOptions) -> Result<RunSummary, RunError> {
     // The time loop runs on a worker of rayon's pool (the current one, or the global one):
     // parallel passes then start from a worker's own deque instead of the pool's injector
     // queue, which allocates, so that steps allocate nothing between neighbour-list rebuilds.
@@ -128,9 +128,8 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
 }
 
 fn run_on_worker(scene: &Scene, opts: &RunOptions) -> Result<RunSummary, RunError> {
-    // A scene's fields are public, so one changed after parsing is validated again here: the
-    // dispatch below relies on every combination it meets having passed validation.
-    scene.validate(&format!("scene {}", scene.name))?;
+    // The dispatch below relies on every combination it meets having passed validation,
+    // which the `ValidScene` type guarantees.
     // Refused before anything is allocated (a restart's count is checked once its snapshot
     // is read).
     crate::preflight::check_size(

@@ -2,45 +2,75 @@
 //! diagnostics rows, checkpoints and progress.
 
 use super::*;
+use grsph_sph_gr::SphError;
+
+/// A simulation as the time loop drives it: the fluid ([`Sph`], in `fluid.rs`) or dust
+/// ([`Geodesics`], in `dust.rs`). The loop calls, per step: [`Simulation::rhs`] at the
+/// step's start; on output steps [`Simulation::snapshot`] (and on the last
+/// [`Simulation::guesses`], taken before that `rhs`); [`Simulation::time_step`];
+/// [`Simulation::stats`] and [`Simulation::held`] for the diagnostics row; [`Simulation::step`]
+/// (repeated from a backup with halved dt while [`retryable`] failures last); then
+/// [`Simulation::boundary`].
+pub(super) trait Simulation {
+    /// The rates of the evolved variables at (t, st).
+    fn rhs(&mut self, t: f64, st: &State, rates: &mut State) -> Result<(), SphError>;
+    /// The time step that the rates of this state allow (the scene's control).
+    fn time_step(&self, rates: &State) -> f64;
+    /// One step of the scene's integrator over dt; `k0` holds the rates at its start.
+    fn step(
+        &mut self,
+        t: f64,
+        dt: f64,
+        st: &mut State,
+        ws: &mut Workspace<State>,
+        k0: &State,
+    ) -> Result<(), StepError<SphError>>;
+    /// The solvers' starting guesses (h, pressure) that a checkpoint stores so that a restart
+    /// continues bit for bit.
+    fn guesses(&self) -> (Vec<f64>, Vec<f64>);
+    /// The particle fields of a snapshot of `st` (the loop adds time, step, ids and the
+    /// scene); `nu` holds the baryon numbers.
+    fn snapshot(&self, st: &State, nu: &[f64]) -> Snapshot;
+    /// The smallest and largest Lorentz factor and the con2prim iterations of the last
+    /// right-hand side, for the diagnostics.
+    fn stats(&self, t: f64, st: &State) -> (f64, f64, u64);
+    /// Which particles are held (boundary layers, left out of the totals); empty if none.
+    fn held(&self) -> &[bool];
+    /// Boundaries that add, remove or reorder particles, between steps (`step_no` is the
+    /// number of the step about to start); true if the particle count changed.
+    fn boundary(
+        &mut self,
+        t: f64,
+        step_no: u64,
+        st: &mut State,
+        ids: &mut Vec<u64>,
+        nu: &mut Vec<f64>,
+    ) -> Result<bool, RunError>;
+}
+
+/// Where the time loop starts: time, step number, particle ids and baryon numbers.
+pub(super) struct LoopStart {
+    pub(super) t: f64,
+    pub(super) step: u64,
+    pub(super) ids: Vec<u64>,
+    pub(super) nu: Vec<f64>,
+}
 
 /// The time loop shared by fluid and dust runs.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn time_loop<S, Step>(
+pub(super) fn time_loop(
     scene: &Scene,
     opts: &RunOptions,
     passes: ActivePasses,
-    t_start: f64,
-    step_start: u64,
-    mut ids: Vec<u64>,
-    mut nu: Vec<f64>,
-    sys: &mut S,
+    from: LoopStart,
+    sim: &mut impl Simulation,
     st: &mut State,
-    mut rhs: impl FnMut(&mut S, f64, &State, &mut State) -> Result<(), grsph_sph_gr::SphError>,
-    mut dt_of: impl FnMut(&S, &State) -> f64,
-    step: &mut Step,
-    mut guesses: impl FnMut(&S) -> (Vec<f64>, Vec<f64>),
-    mut snapshot: impl FnMut(&S, &State) -> Snapshot,
-    mut stats: impl FnMut(&S, f64, &State) -> (f64, f64, u64),
-    held: impl for<'a> Fn(&'a S) -> &'a [bool],
-    mut boundary: impl FnMut(
-        &mut S,
-        f64,
-        u64,
-        &mut State,
-        &mut Vec<u64>,
-        &mut Vec<f64>,
-    ) -> Result<bool, RunError>,
-) -> Result<RunSummary, RunError>
-where
-    Step: FnMut(
-        &mut S,
-        f64,
-        f64,
-        &mut State,
-        &mut Workspace<State>,
-        &State,
-    ) -> Result<(), StepError<grsph_sph_gr::SphError>>,
-{
+) -> Result<RunSummary, RunError> {
+    let LoopStart {
+        t: t_start,
+        step: step_start,
+        mut ids,
+        mut nu,
+    } = from;
     // The output folder is created only once the initial conditions are valid, so a rejected
     // scene leaves nothing behind.
     prepare_out_dir(&opts.out_dir, opts.overwrite)?;
@@ -85,11 +115,11 @@ where
         // The solver's starting guesses are needed only for a checkpoint, and must be taken
         // before this step's right-hand side changes them.
         let saved_guesses = if checkpoint_now {
-            Some(guesses(sys))
+            Some(sim.guesses())
         } else {
             None
         };
-        rhs(sys, t, st, &mut rates).map_err(|e| RunError::Physics {
+        sim.rhs(t, st, &mut rates).map_err(|e| RunError::Physics {
             t,
             step: step_no,
             message: e.to_string(),
@@ -98,7 +128,7 @@ where
             t >= next_out * (1.0 - 1e-12) || done || step_no == step_start && step_start == 0;
         // Snapshot data are gathered only on the steps that write them.
         let snap = if snapshot_now || checkpoint_now {
-            Some(finish_snapshot(snapshot(sys, st), t, step_no, &ids))
+            Some(finish_snapshot(sim.snapshot(st, &nu), t, step_no, &ids))
         } else {
             None
         };
@@ -134,16 +164,16 @@ where
             interrupted = !done;
             break;
         }
-        let dt_chosen = dt_of(sys, &rates).min(t_end - t).min(next_out - t);
+        let dt_chosen = sim.time_step(&rates).min(t_end - t).min(next_out - t);
         let mut row = diagnostics_row(
             st,
             &nu,
-            held(sys),
+            sim.held(),
             t,
             dt_chosen,
             wall.elapsed().as_secs_f64(),
         );
-        (row.w_min, row.w_max, row.con2prim_iterations) = stats(sys, t, st);
+        (row.w_min, row.w_max, row.con2prim_iterations) = sim.stats(t, st);
         // The step is repeated from this state if it fails (the integrators' stages may have
         // overwritten `st`).
         backup.clone_from(st);
@@ -151,7 +181,7 @@ where
         let mut halvings = 0;
         let mut first_error = None;
         loop {
-            match step(sys, t, dt, st, &mut ws, &rates) {
+            match sim.step(t, dt, st, &mut ws, &rates) {
                 Ok(()) => break,
                 Err(e) if halvings < MAX_STEP_HALVINGS && retryable(&e) => {
                     first_error.get_or_insert_with(|| e.to_string());
@@ -203,7 +233,7 @@ where
         t += dt;
         step_no += 1;
         // Boundaries that add or remove particles act between steps.
-        if boundary(sys, t, step_no, st, &mut ids, &mut nu)? {
+        if sim.boundary(t, step_no, st, &mut ids, &mut nu)? {
             rates = State::zeros(st.len());
             ws = Workspace::new(st);
             backup = st.clone();

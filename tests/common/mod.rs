@@ -132,7 +132,7 @@ pub(crate) fn read(path: &std::path::Path) -> grsph::io::Snapshot {
 }
 
 /// Parses and validates scene text, panicking with its error.
-pub(crate) fn scene(text: &str) -> grsph::io::Scene {
+pub(crate) fn scene(text: &str) -> grsph::io::ValidScene {
     grsph::io::Scene::from_toml(text, "test.toml").unwrap_or_else(|e| panic!("{e}"))
 }
 

@@ -40,5 +40,5 @@ pub mod scene;
 mod snapshot;
 
 pub use diagnostics::{Diagnostics, DiagnosticsRow, HEADER};
-pub use scene::{Scene, SceneError};
+pub use scene::{Scene, SceneError, ValidScene};
 pub use snapshot::{GADGET_UNITS, Snapshot, SnapshotError, UNITS};

@@ -3,7 +3,7 @@
 //! `docs/scenes.md`; unknown keys are rejected, and [`Scene::validate`] checks every value
 //! against its physical range, naming the key and the value.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 mod validate;
 
@@ -16,7 +16,7 @@ pub const MAX_SNAPSHOTS: u64 = 100_000;
 pub const MAX_DUST_U: f64 = 1e8;
 
 /// A whole scene.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
     /// Short name (used for the default output folder).
@@ -55,7 +55,7 @@ pub struct Scene {
 }
 
 /// The background spacetime and its parameters.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SpacetimeSpec {
     /// Flat spacetime, Cartesian coordinates.
@@ -102,7 +102,7 @@ impl SpacetimeSpec {
 }
 
 /// The box: corners and periodicity per axis (only the first `dimension` entries are used).
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DomainSpec {
     /// Lower corner.
@@ -117,7 +117,7 @@ pub struct DomainSpec {
 }
 
 /// Equation of state.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum EosSpec {
     /// P = (Gamma - 1) n u.
@@ -137,18 +137,13 @@ pub enum EosSpec {
 }
 
 /// The smoothing kernel and the neighbour-number parameter eta of h = eta (nu / N)^(1/D).
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
 pub struct KernelSpec {
     /// Kernel name.
-    #[serde(default = "default_kernel")]
     pub kind: KernelKind,
     /// eta; if absent, the kernel's usual value for D.
     pub eta: Option<f64>,
-}
-
-fn default_kernel() -> KernelKind {
-    KernelKind::M4
 }
 
 impl Default for KernelSpec {
@@ -161,7 +156,7 @@ impl Default for KernelSpec {
 }
 
 /// Kernels selectable from a scene, each on every spacetime and EOS (dust has no kernel).
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 pub enum KernelKind {
     /// Cubic B-spline, support 2h.
     M4,
@@ -207,7 +202,7 @@ impl KernelKind {
 }
 
 /// A fluid state in a generator: rest-frame density, pressure and Eulerian velocity.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FluidState {
     /// Rest-frame baryon number density n > 0.
@@ -220,7 +215,7 @@ pub struct FluidState {
 }
 
 /// Initial-condition generators.
-#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ParticlesSpec {
     /// A planar Riemann problem along x with equal baryon number per particle.
@@ -355,7 +350,7 @@ pub enum ParticlesSpec {
 }
 
 /// Lattice type of the uniform, blast and shear-layer generators.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Lattice {
     /// Simple cubic.
@@ -389,7 +384,7 @@ fn one_mode() -> u32 {
 }
 
 /// Lattice of the Riemann generator (the rows along x are laid from the interface outwards).
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum RiemannLattice {
     /// Rows of a rectangular lattice fitted to the transverse box.
@@ -405,7 +400,7 @@ pub enum RiemannLattice {
 }
 
 /// One explicit geodesic particle.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GeodesicSpec {
     /// Position.
@@ -415,7 +410,7 @@ pub struct GeodesicSpec {
 }
 
 /// An equatorial orbit around the black hole, started on the +x axis.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct OrbitSpec {
     /// Boyer-Lindquist (areal) radius of the starting point.
@@ -438,7 +433,7 @@ fn default_sense() -> Sense {
 }
 
 /// Orbit sense relative to the hole's spin.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Sense {
     /// Co-rotating.
@@ -448,45 +443,35 @@ pub enum Sense {
 }
 
 /// Optional physics, decided once per run.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
 pub struct EffectsSpec {
     /// Artificial viscosity.
-    #[serde(default = "yes")]
     pub viscosity: bool,
     /// Artificial conductivity (needs viscosity).
-    #[serde(default = "yes")]
     pub conductivity: bool,
     /// grad-h terms (Omega of eq. 18).
-    #[serde(default = "yes")]
     pub grad_h: bool,
     /// Time-dependent viscosity parameter (Morris & Monaghan 1997).
-    #[serde(default = "yes")]
     pub switch: bool,
     /// Minimum viscosity parameter.
-    #[serde(default = "alpha_min")]
     pub alpha_min: f64,
     /// Maximum (and initial) viscosity parameter.
-    #[serde(default = "one")]
     pub alpha_max: f64,
     /// Decay coefficient of the switch.
-    #[serde(default = "decay")]
     pub decay: f64,
     /// Conductivity coefficient.
-    #[serde(default = "one")]
     pub alpha_u: f64,
     /// Dissipation on jumps reconstructed linearly to each pair's midpoint, with this slope
     /// limiter ("none": raw particle differences).
-    #[serde(default)]
     pub reconstruction: ReconstructionKind,
     /// Gradient estimate for the reconstruction's slopes (default "kernel"; only with a
     /// reconstruction).
-    #[serde(default)]
     pub gradient: Option<GradientKind>,
 }
 
 /// `effects.reconstruction`: off, or the slope limiter of the reconstructed dissipation.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum ReconstructionKind {
     /// Raw particle differences.
@@ -510,7 +495,7 @@ impl ReconstructionKind {
 }
 
 /// `effects.gradient`: how the reconstruction's slopes are estimated.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum GradientKind {
     /// The SPH kernel-gradient difference estimate.
@@ -528,16 +513,6 @@ impl GradientKind {
             Self::Matrix => "matrix",
         }
     }
-}
-
-fn yes() -> bool {
-    true
-}
-fn alpha_min() -> f64 {
-    0.1
-}
-fn decay() -> f64 {
-    0.2
 }
 
 impl Default for EffectsSpec {
@@ -558,33 +533,19 @@ impl Default for EffectsSpec {
 }
 
 /// Time integration.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
 pub struct IntegratorSpec {
     /// Method.
-    #[serde(default = "rk3")]
     pub kind: IntegratorKind,
     /// Courant number.
-    #[serde(default = "courant")]
     pub courant: f64,
     /// Acceleration-criterion coefficient (0 disables it).
-    #[serde(default = "courant")]
     pub accel: f64,
     /// Largest time step.
-    #[serde(default = "max_dt")]
     pub max_dt: f64,
     /// Fixed time step (overrides the adaptive control).
     pub fixed_dt: Option<f64>,
-}
-
-fn rk3() -> IntegratorKind {
-    IntegratorKind::SspRk3
-}
-fn courant() -> f64 {
-    0.3
-}
-fn max_dt() -> f64 {
-    0.1
 }
 
 impl Default for IntegratorSpec {
@@ -600,7 +561,7 @@ impl Default for IntegratorSpec {
 }
 
 /// Integrators selectable from a scene.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum IntegratorKind {
     /// SSP-RK2.
@@ -612,28 +573,76 @@ pub enum IntegratorKind {
 }
 
 /// Output cadence.
-#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
 pub struct OutputSpec {
     /// Simulation time between snapshots (the first at t = 0, the last at end_time).
-    #[serde(default = "every")]
     pub every: f64,
     /// Draw every snapshot as a PNG beside it (`snapshot_NNNNN.png`): a profile of n, v, P in
     /// 1D, a map of N in 2D, the column density along z in 3D (`grsph render` draws others).
-    #[serde(default)]
     pub render: bool,
-}
-
-fn every() -> f64 {
-    f64::INFINITY
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
         Self {
-            every: every(),
+            every: f64::INFINITY,
             render: false,
         }
+    }
+}
+
+/// A scene that passed [`Scene::validate`]. Only [`Scene::from_toml`], [`Scene::from_file`]
+/// and [`Scene::into_valid`] make one, and a run takes nothing else, so a run never meets a
+/// combination that validation refuses. It reads as a [`Scene`] (through `Deref`) but cannot
+/// be changed in place: take the scene out with [`ValidScene::into_scene`], edit it and
+/// validate it again.
+///
+/// ```compile_fail
+/// # let text = "name = \"x\"\ndimension = 1\nend_time = 1.0\n[spacetime]\nkind = \"minkowski\"\n";
+/// let mut scene = grsph_io::Scene::from_toml(text, "x.toml").unwrap();
+/// scene.end_time = 2.0; // error: a validated scene is read-only
+/// ```
+///
+/// ```
+/// # let text = r#"
+/// # name = "tube"
+/// # dimension = 1
+/// # end_time = 0.4
+/// # [spacetime]
+/// # kind = "minkowski"
+/// # [domain]
+/// # lo = [-0.5]
+/// # hi = [1.5]
+/// # [eos]
+/// # kind = "ideal_gas"
+/// # gamma = 1.6666666666666667
+/// # [particles]
+/// # kind = "riemann"
+/// # interface = 0.5
+/// # count_left = 200
+/// # left = { n = 10.0, p = 13.333333333333334 }
+/// # right = { n = 1.0, p = 1e-6 }
+/// # "#;
+/// let mut scene = grsph_io::Scene::from_toml(text, "tube.toml").unwrap().into_scene();
+/// scene.end_time = -1.0;
+/// let err = scene.into_valid("edited tube").unwrap_err();
+/// assert!(err.to_string().contains("end_time = -1"));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValidScene(Scene);
+
+impl ValidScene {
+    /// The scene, to edit (and validate again before a run).
+    pub fn into_scene(self) -> Scene {
+        self.0
+    }
+}
+
+impl std::ops::Deref for ValidScene {
+    type Target = Scene;
+    fn deref(&self) -> &Scene {
+        &self.0
     }
 }
 
@@ -669,6 +678,39 @@ pub enum SceneError {
         /// What it must satisfy.
         requirement: String,
     },
+    /// The scene could not be written as TOML.
+    #[error("scene {scene}: cannot write as TOML: {message}")]
+    Write {
+        /// The scene's name.
+        scene: String,
+        /// The serialiser's message.
+        message: String,
+    },
+    /// More than one invalid value: each as an [`SceneError::Invalid`], in the order of the
+    /// file's sections.
+    #[error("{file}: {} invalid values:{}", errors.len(), list(errors))]
+    Several {
+        /// The file.
+        file: String,
+        /// One error per invalid value.
+        errors: Vec<SceneError>,
+    },
+}
+
+/// The errors one per line, without the file name that the heading already gives.
+fn list(errors: &[SceneError]) -> String {
+    errors
+        .iter()
+        .map(|e| match e {
+            SceneError::Invalid {
+                key,
+                value,
+                requirement,
+                ..
+            } => format!("\n  {key} = {value} is invalid: {requirement}"),
+            other => format!("\n  {other}"),
+        })
+        .collect()
 }
 
 impl Scene {
@@ -682,22 +724,88 @@ impl Scene {
     }
 
     /// Parses and validates scene text; `file` names it in errors.
-    pub fn from_toml(text: &str, file: &str) -> Result<Self, SceneError> {
+    pub fn from_toml(text: &str, file: &str) -> Result<ValidScene, SceneError> {
         let scene: Scene = toml::from_str(text).map_err(|e| SceneError::Parse {
             file: file.to_owned(),
             message: e.to_string().trim_end().to_owned(),
         })?;
-        scene.validate(file)?;
-        Ok(scene)
+        scene.into_valid(file)
+    }
+
+    /// The scene as TOML text that [`Scene::from_toml`] reads back to an equal scene (every
+    /// field written, defaults included; unset options left out).
+    pub fn to_toml(&self) -> Result<String, SceneError> {
+        toml::to_string(self).map_err(|e| SceneError::Write {
+            scene: self.name.clone(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Validates a scene built or edited in code; `file` names it in errors.
+    pub fn into_valid(self, file: &str) -> Result<ValidScene, SceneError> {
+        self.validate(file)?;
+        Ok(ValidScene(self))
     }
 
     /// Reads, parses and validates a scene file.
-    pub fn from_file(path: &std::path::Path) -> Result<(Self, String), SceneError> {
+    pub fn from_file(path: &std::path::Path) -> Result<(ValidScene, String), SceneError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
             file: file.clone(),
             source,
         })?;
         Ok((Self::from_toml(&text, &file)?, text))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TUBE: &str = r#"
+name = "tube"
+dimension = 1
+end_time = 0.4
+[spacetime]
+kind = "minkowski"
+[domain]
+lo = [-0.5]
+hi = [1.5]
+[eos]
+kind = "ideal_gas"
+gamma = 1.6666666666666667
+[particles]
+kind = "riemann"
+interface = 0.5
+count_left = 200
+left = { n = 10.0, p = 13.333333333333334 }
+right = { n = 1.0, p = 1e-6 }
+"#;
+
+    /// Each optional table's defaults have one source, its `Default`: an empty table reads as
+    /// the default value, as an absent one does.
+    #[test]
+    fn an_empty_table_reads_as_its_default() {
+        let absent = Scene::from_toml(TUBE, "tube").unwrap();
+        assert_eq!(absent.kernel, KernelSpec::default());
+        assert_eq!(absent.effects, EffectsSpec::default());
+        assert_eq!(absent.integrator, IntegratorSpec::default());
+        assert_eq!(absent.output, OutputSpec::default());
+        let empty = format!("{TUBE}[kernel]\n[effects]\n[integrator]\n[output]\n");
+        assert_eq!(Scene::from_toml(&empty, "tube").unwrap(), absent);
+    }
+
+    /// A scene written by `to_toml` reads back equal, bit for bit in every float (the
+    /// validation suite builds its scenes as values and runs their text).
+    #[test]
+    fn to_toml_reads_back_equal() {
+        let scene = Scene::from_toml(TUBE, "tube").unwrap().into_scene();
+        let text = scene.to_toml().unwrap();
+        let back = Scene::from_toml(&text, "written").unwrap().into_scene();
+        assert_eq!(back, scene, "{text}");
+        let ParticlesSpec::Riemann { left, .. } = &back.particles else {
+            panic!("{text}")
+        };
+        assert_eq!(left.p.to_bits(), 13.333333333333334f64.to_bits());
     }
 }

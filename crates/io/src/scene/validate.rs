@@ -5,7 +5,12 @@ use super::*;
 
 impl Scene {
     /// Checks every value against its physical range.
+    ///
+    /// Every invalid value is reported, not the first only: one error is returned as itself,
+    /// several as [`SceneError::Several`] in the order of the file's sections. Only an invalid
+    /// `dimension` stops the checks at once (every other check depends on it).
     pub fn validate(&self, file: &str) -> Result<(), SceneError> {
+        let mut errs: Vec<SceneError> = Vec::new();
         let bad = |key: &str, value: String, requirement: &str| SceneError::Invalid {
             file: file.to_owned(),
             key: key.to_owned(),
@@ -26,15 +31,15 @@ impl Scene {
                 "must be 1, 2 or 3",
             ));
         }
-        pos("end_time", self.end_time)?;
+        note(&mut errs, pos("end_time", self.end_time));
         match self.spacetime {
             SpacetimeSpec::Minkowski => {}
             SpacetimeSpec::SchwarzschildIsotropic { mass } => pos("spacetime.mass", mass)?,
             SpacetimeSpec::KerrSchild { mass, spin }
             | SpacetimeSpec::KerrBoyerLindquist { mass, spin } => {
-                pos("spacetime.mass", mass)?;
+                note(&mut errs, pos("spacetime.mass", mass));
                 if !(spin.is_finite() && spin.abs() < mass) {
-                    return Err(bad(
+                    errs.push(bad(
                         "spacetime.spin",
                         spin.to_string(),
                         "must satisfy |spin| < mass",
@@ -42,9 +47,9 @@ impl Scene {
                 }
             }
             SpacetimeSpec::Flrw { t0, exponent } => {
-                pos("spacetime.t0", t0)?;
+                note(&mut errs, pos("spacetime.t0", t0));
                 if !exponent.is_finite() {
-                    return Err(bad(
+                    errs.push(bad(
                         "spacetime.exponent",
                         exponent.to_string(),
                         "must be finite",
@@ -57,7 +62,7 @@ impl Scene {
             SpacetimeSpec::Minkowski | SpacetimeSpec::Flrw { .. }
         );
         if curved && self.dimension != 3 {
-            return Err(bad(
+            errs.push(bad(
                 "dimension",
                 self.dimension.to_string(),
                 "black-hole spacetimes need dimension = 3",
@@ -71,7 +76,7 @@ impl Scene {
             ("domain.periodic", dom.periodic.len()),
         ] {
             if len != 0 && len != d {
-                return Err(bad(
+                errs.push(bad(
                     key,
                     format!("{len} entries"),
                     "must have one entry per dimension (or be absent)",
@@ -79,7 +84,7 @@ impl Scene {
             }
         }
         if dom.periodic.iter().any(|&p| p) && (dom.lo.len() != d || dom.hi.len() != d) {
-            return Err(bad(
+            errs.push(bad(
                 "domain.periodic",
                 format!("{:?}", dom.periodic),
                 "periodic axes need domain.lo and domain.hi",
@@ -88,7 +93,7 @@ impl Scene {
         if dom.lo.len() == d && dom.hi.len() == d {
             for k in 0..d {
                 if !(dom.lo[k].is_finite() && dom.hi[k].is_finite() && dom.hi[k] > dom.lo[k]) {
-                    return Err(bad(
+                    errs.push(bad(
                         &format!("domain.hi[{k}]"),
                         dom.hi[k].to_string(),
                         "must be finite and above domain.lo",
@@ -97,12 +102,12 @@ impl Scene {
             }
         }
         match self.eos {
-            EosSpec::IdealGas { gamma } => check_gamma(&bad, "eos.gamma", gamma)?,
+            EosSpec::IdealGas { gamma } => note(&mut errs, check_gamma(&bad, "eos.gamma", gamma)),
             EosSpec::Polytrope { k, gamma } => {
-                pos("eos.k", k)?;
-                check_gamma(&bad, "eos.gamma", gamma)?;
+                note(&mut errs, pos("eos.k", k));
+                note(&mut errs, check_gamma(&bad, "eos.gamma", gamma));
                 if self.dimension != 3 {
-                    return Err(bad(
+                    errs.push(bad(
                         "eos.kind",
                         "polytrope".into(),
                         "the polytropic EOS needs dimension = 3",
@@ -112,7 +117,7 @@ impl Scene {
             EosSpec::Dust => {}
         }
         if let Some(eta) = self.kernel.eta {
-            pos("kernel.eta", eta)?;
+            note(&mut errs, pos("kernel.eta", eta));
         }
         let dust = matches!(self.eos, EosSpec::Dust);
         let state = |key: &str, s: &FluidState| -> Result<(), SceneError> {
@@ -171,44 +176,43 @@ impl Scene {
                 lattice,
             } => {
                 if dust {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.kind",
                         "riemann".into(),
                         "a Riemann problem needs a fluid EOS, not dust",
                     ));
                 }
                 if !interface.is_finite() {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.interface",
                         interface.to_string(),
                         "must be finite",
                     ));
                 }
                 if *count_left == 0 {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.count_left",
                         "0".into(),
                         "the particle set must not be empty",
                     ));
                 }
                 if dom.lo.is_empty() || dom.hi.is_empty() {
-                    return Err(bad(
+                    errs.push(bad(
                         "domain",
                         "absent".into(),
                         "a Riemann problem needs domain.lo and domain.hi",
                     ));
-                }
-                if !(dom.lo[0] < *interface && *interface < dom.hi[0]) {
-                    return Err(bad(
+                } else if !(dom.lo[0] < *interface && *interface < dom.hi[0]) {
+                    errs.push(bad(
                         "particles.interface",
                         interface.to_string(),
                         "must lie inside the domain along x",
                     ));
                 }
-                state("particles.left", left)?;
-                state("particles.right", right)?;
+                note(&mut errs, state("particles.left", left));
+                note(&mut errs, state("particles.right", right));
                 if !(perturbation.is_finite() && (0.0..0.5).contains(perturbation)) {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.perturbation",
                         perturbation.to_string(),
                         "must be in [0, 0.5)",
@@ -217,14 +221,14 @@ impl Scene {
                 if !(boundary_supports.is_finite()
                     && (*boundary_supports == 0.0 || *boundary_supports >= 1.0))
                 {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.boundary_supports",
                         boundary_supports.to_string(),
                         "must be 0 (open ends) or at least 1 kernel support",
                     ));
                 }
                 if *boundary_supports > 0.0 && dom.periodic.first().copied().unwrap_or(false) {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.boundary_supports",
                         boundary_supports.to_string(),
                         "held end layers need an open x axis (domain.periodic[0] is true)",
@@ -234,7 +238,7 @@ impl Scene {
                     let transverse_periodic =
                         (1..self.dimension).all(|k| dom.periodic.get(k).copied().unwrap_or(false));
                     if self.dimension == 1 || !transverse_periodic {
-                        return Err(bad(
+                        errs.push(bad(
                             "particles.lattice",
                             "glass".into(),
                             "a glass is relaxed in a periodic tile: it needs dimension 2 or 3 \
@@ -249,17 +253,17 @@ impl Scene {
                 perturbation,
                 lattice,
             } => {
-                check_lattice(*lattice)?;
-                pos("particles.spacing", *spacing)?;
-                state("particles.state", s)?;
+                note(&mut errs, check_lattice(*lattice));
+                note(&mut errs, pos("particles.spacing", *spacing));
+                note(&mut errs, state("particles.state", s));
                 if !(perturbation.is_finite() && (0.0..0.5).contains(perturbation)) {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.perturbation",
                         perturbation.to_string(),
                         "must be in [0, 0.5)",
                     ));
                 }
-                lattice_box(*spacing)?;
+                note(&mut errs, lattice_box(*spacing));
             }
             ParticlesSpec::Blast {
                 spacing,
@@ -269,12 +273,12 @@ impl Scene {
                 lattice,
                 ..
             } => {
-                pos("particles.spacing", *spacing)?;
-                state("particles.ambient", ambient)?;
-                pos("particles.p_blast", *p_blast)?;
-                pos("particles.radius", *radius)?;
-                lattice_box(*spacing)?;
-                check_lattice(*lattice)?;
+                note(&mut errs, pos("particles.spacing", *spacing));
+                note(&mut errs, state("particles.ambient", ambient));
+                note(&mut errs, pos("particles.p_blast", *p_blast));
+                note(&mut errs, pos("particles.radius", *radius));
+                note(&mut errs, lattice_box(*spacing));
+                note(&mut errs, check_lattice(*lattice));
             }
             ParticlesSpec::ShearLayers {
                 spacing,
@@ -288,14 +292,14 @@ impl Scene {
                 mode,
             } => {
                 if dust {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.kind",
                         "shear_layers".into(),
                         "shear layers need a fluid EOS, not dust",
                     ));
                 }
                 if !(2..=3).contains(&d) {
-                    return Err(bad(
+                    errs.push(bad(
                         "dimension",
                         d.to_string(),
                         "shear layers need dimension 2 or 3",
@@ -303,65 +307,71 @@ impl Scene {
                 }
                 let periodic_xy = (0..2).all(|k| dom.periodic.get(k).copied().unwrap_or(false));
                 if !periodic_xy {
-                    return Err(bad(
+                    errs.push(bad(
                         "domain.periodic",
                         format!("{:?}", dom.periodic),
                         "shear layers need periodic x and y axes (the streams and the two \
                          layers wrap around)",
                     ));
                 }
-                pos("particles.spacing", *spacing)?;
-                pos("particles.n", *n)?;
-                pos("particles.p", *p)?;
-                pos("particles.width", *width)?;
-                pos("particles.sigma", *sigma)?;
+                note(&mut errs, pos("particles.spacing", *spacing));
+                note(&mut errs, pos("particles.n", *n));
+                note(&mut errs, pos("particles.p", *p));
+                note(&mut errs, pos("particles.width", *width));
+                note(&mut errs, pos("particles.sigma", *sigma));
                 if !(velocity.is_finite() && velocity.abs() < 1.0) {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.velocity",
                         velocity.to_string(),
                         "|velocity| must be below 1",
                     ));
                 }
                 if !(amplitude.is_finite() && amplitude.abs() + velocity.abs() < 1.0) {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.amplitude",
                         amplitude.to_string(),
                         "|amplitude| + |velocity| must be below 1 (the seeded speed)",
                     ));
                 }
                 if *mode == 0 {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.mode",
                         "0".into(),
                         "must be at least 1 wavelength across the box",
                     ));
                 }
-                lattice_box(*spacing)?;
-                check_lattice(*lattice)?;
+                note(&mut errs, lattice_box(*spacing));
+                note(&mut errs, check_lattice(*lattice));
             }
             ParticlesSpec::Geodesics { list, orbits } => {
                 if !dust {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.kind",
                         "geodesics".into(),
                         "test particles need eos.kind = \"dust\"",
                     ));
                 }
                 if list.is_empty() && orbits.is_empty() {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.list",
                         "[]".into(),
                         "the particle set must not be empty",
                     ));
                 }
                 for (i, o) in orbits.iter().enumerate() {
-                    pos(&format!("particles.orbits[{i}].radius"), o.radius)?;
-                    pos(
-                        &format!("particles.orbits[{i}].omega_factor"),
-                        o.omega_factor,
-                    )?;
+                    note(
+                        &mut errs,
+                        pos(&format!("particles.orbits[{i}].radius"), o.radius),
+                    );
+                    note(
+                        &mut errs,
+                        pos(
+                            &format!("particles.orbits[{i}].omega_factor"),
+                            o.omega_factor,
+                        ),
+                    );
                     if !curved {
-                        return Err(bad(
+                        errs.push(bad(
                             "particles.orbits",
                             format!("{} entries", orbits.len()),
                             "orbits need a black-hole spacetime",
@@ -370,7 +380,7 @@ impl Scene {
                 }
                 for (i, g) in list.iter().enumerate() {
                     if !g.x.iter().chain(g.u.iter()).all(|c| c.is_finite()) {
-                        return Err(bad(
+                        errs.push(bad(
                             &format!("particles.list[{i}]"),
                             format!("x = {:?}, u = {:?}", g.x, g.u),
                             "must be finite",
@@ -380,7 +390,7 @@ impl Scene {
                     // double precision and its Lorentz factor and energy are rounding noise.
                     let u2: f64 = g.u.iter().map(|c| c * c).sum();
                     if !(u2 < MAX_DUST_U * MAX_DUST_U) {
-                        return Err(bad(
+                        errs.push(bad(
                             &format!("particles.list[{i}].u"),
                             format!("{:?}", g.u),
                             &format!(
@@ -403,76 +413,87 @@ impl Scene {
                 if let Some(rb) = inner_boundary_radius
                     && !(rb >= accretion_radius && rb < boundary_radius)
                 {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.inner_boundary_radius",
                         rb.to_string(),
                         "need accretion_radius <= inner_boundary_radius < boundary_radius",
                     ));
                 }
-                let SpacetimeSpec::KerrSchild { mass, spin } = self.spacetime else {
-                    return Err(bad(
+                // The radii are checked against the hole's mass; without Kerr-Schild there is
+                // none to check them against.
+                let mass = if let SpacetimeSpec::KerrSchild { mass, .. } = self.spacetime {
+                    mass
+                } else {
+                    errs.push(bad(
                         "spacetime.kind",
                         self.spacetime.name().into(),
                         "Michel accretion needs kind = \"kerr_schild\" with spin = 0",
                     ));
+                    f64::NAN
+                };
+                let spin = match self.spacetime {
+                    SpacetimeSpec::KerrSchild { spin, .. } => spin,
+                    _ => 0.0,
                 };
                 if spin != 0.0 {
-                    return Err(bad(
+                    errs.push(bad(
                         "spacetime.spin",
                         spin.to_string(),
                         "Michel accretion is the Schwarzschild (spin = 0) solution",
                     ));
                 }
                 if !matches!(self.eos, EosSpec::IdealGas { .. }) {
-                    return Err(bad(
+                    errs.push(bad(
                         "eos.kind",
                         "not ideal_gas".into(),
                         "Michel accretion needs eos.kind = \"ideal_gas\"",
                     ));
                 }
-                pos("particles.sonic_density", *sonic_density)?;
-                if !(sonic_radius.is_finite() && *sonic_radius > 6.0 * mass) {
-                    return Err(bad(
+                note(&mut errs, pos("particles.sonic_density", *sonic_density));
+                if !(sonic_radius.is_finite() && (mass.is_nan() || *sonic_radius > 6.0 * mass)) {
+                    errs.push(bad(
                         "particles.sonic_radius",
                         sonic_radius.to_string(),
                         "must exceed 6 M (c_s^2 < 1/3 at the sonic point)",
                     ));
                 }
-                if !(accretion_radius.is_finite() && *accretion_radius > 2.0 * mass) {
-                    return Err(bad(
+                if !(accretion_radius.is_finite()
+                    && (mass.is_nan() || *accretion_radius > 2.0 * mass))
+                {
+                    errs.push(bad(
                         "particles.accretion_radius",
                         accretion_radius.to_string(),
                         "must lie outside the horizon, r > 2 M",
                     ));
                 }
                 if !(boundary_radius > accretion_radius && boundary_radius < outer_radius) {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.boundary_radius",
                         boundary_radius.to_string(),
                         "need accretion_radius < boundary_radius < outer_radius",
                     ));
                 }
                 if !outer_radius.is_finite() {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.outer_radius",
                         outer_radius.to_string(),
                         "must be finite",
                     ));
                 }
                 if *count == 0 {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.count",
                         "0".into(),
                         "the particle set must not be empty",
                     ));
                 }
                 if d != 3 {
-                    return Err(bad("dimension", d.to_string(), "Michel accretion is 3D"));
+                    errs.push(bad("dimension", d.to_string(), "Michel accretion is 3D"));
                 }
             }
             ParticlesSpec::FromSnapshot { path } => {
                 if path.is_empty() {
-                    return Err(bad(
+                    errs.push(bad(
                         "particles.path",
                         "\"\"".into(),
                         "must name a snapshot file",
@@ -486,7 +507,7 @@ impl Scene {
                 ParticlesSpec::Geodesics { .. } | ParticlesSpec::FromSnapshot { .. }
             )
         {
-            return Err(bad(
+            errs.push(bad(
                 "eos.kind",
                 "dust".into(),
                 "dust needs particles.kind = \"geodesics\"",
@@ -494,7 +515,7 @@ impl Scene {
         }
         let e = &self.effects;
         if e.conductivity && !e.viscosity {
-            return Err(bad(
+            errs.push(bad(
                 "effects.conductivity",
                 "true".into(),
                 "conductivity without viscosity is not supported",
@@ -505,28 +526,28 @@ impl Scene {
             && e.alpha_max.is_finite()
             && e.alpha_max >= e.alpha_min)
         {
-            return Err(bad(
+            errs.push(bad(
                 "effects.alpha_max",
                 e.alpha_max.to_string(),
                 "need 0 <= alpha_min <= alpha_max",
             ));
         }
         if !(e.decay.is_finite() && e.decay >= 0.0) {
-            return Err(bad(
+            errs.push(bad(
                 "effects.decay",
                 e.decay.to_string(),
                 "must be finite and >= 0",
             ));
         }
         if !(e.alpha_u.is_finite() && e.alpha_u >= 0.0) {
-            return Err(bad(
+            errs.push(bad(
                 "effects.alpha_u",
                 e.alpha_u.to_string(),
                 "must be finite and >= 0",
             ));
         }
         if e.reconstruction != ReconstructionKind::None && !e.viscosity {
-            return Err(bad(
+            errs.push(bad(
                 "effects.reconstruction",
                 e.reconstruction.name().to_string(),
                 "reconstructs the dissipation's jumps: needs effects.viscosity = true",
@@ -535,27 +556,27 @@ impl Scene {
         if let Some(g) = e.gradient
             && e.reconstruction == ReconstructionKind::None
         {
-            return Err(bad(
+            errs.push(bad(
                 "effects.gradient",
                 g.name().to_string(),
                 "has no effect without effects.reconstruction = \"van_leer\" or \"minmod\"",
             ));
         }
         let it = &self.integrator;
-        pos("integrator.courant", it.courant)?;
-        pos("integrator.max_dt", it.max_dt)?;
+        note(&mut errs, pos("integrator.courant", it.courant));
+        note(&mut errs, pos("integrator.max_dt", it.max_dt));
         if !(it.accel.is_finite() && it.accel >= 0.0) {
-            return Err(bad(
+            errs.push(bad(
                 "integrator.accel",
                 it.accel.to_string(),
                 "must be finite and >= 0",
             ));
         }
         if let Some(dt) = it.fixed_dt {
-            pos("integrator.fixed_dt", dt)?;
+            note(&mut errs, pos("integrator.fixed_dt", dt));
         }
         if !(self.output.every > 0.0) {
-            return Err(bad(
+            errs.push(bad(
                 "output.every",
                 self.output.every.to_string(),
                 "must be > 0",
@@ -563,8 +584,8 @@ impl Scene {
         }
         let origin = self.start_time();
         let outputs = (self.end_time - origin) / self.output.every;
-        if outputs > MAX_SNAPSHOTS as f64 {
-            return Err(bad(
+        if self.output.every > 0.0 && outputs > MAX_SNAPSHOTS as f64 {
+            errs.push(bad(
                 "output.every",
                 self.output.every.to_string(),
                 &format!(
@@ -575,7 +596,7 @@ impl Scene {
             ));
         }
         if self.end_time <= origin {
-            return Err(bad(
+            errs.push(bad(
                 "end_time",
                 self.end_time.to_string(),
                 &format!("must lie after the start time t0 = {origin}"),
@@ -592,14 +613,28 @@ impl Scene {
                     format!("{:?}", self.kernel.eta.unwrap_or(f64::NAN)),
                 )
             };
-            return Err(bad(
+            errs.push(bad(
                 key,
                 value,
                 "eos.kind = \"dust\" evolves test particles on geodesics, which use no kernel \
                  (remove the [kernel] table)",
             ));
         }
-        Ok(())
+        match errs.len() {
+            0 => Ok(()),
+            1 => Err(errs.remove(0)),
+            _ => Err(SceneError::Several {
+                file: file.to_owned(),
+                errors: errs,
+            }),
+        }
+    }
+}
+
+/// Keeps a check's error for the report.
+fn note(errs: &mut Vec<SceneError>, checked: Result<(), SceneError>) {
+    if let Err(e) = checked {
+        errs.push(e);
     }
 }
 
