@@ -5,13 +5,28 @@
 //! any number of simulated dimensions (planar or cylindrical symmetry still expands in all
 //! three directions).
 
-/// Rest density, specific internal energy and pressure at scale factor `a`, starting from
-/// (n0, u0) at scale factor a0, for an ideal gas of exponent `gamma`.
-pub fn adiabatic(gamma: f64, n0: f64, u0: f64, a0: f64, a: f64) -> (f64, f64, f64) {
+/// The gas at one scale factor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GasState {
+    /// Rest-frame baryon number density.
+    pub n: f64,
+    /// Specific internal energy.
+    pub u: f64,
+    /// Pressure, (Gamma - 1) n u.
+    pub p: f64,
+}
+
+/// The gas at scale factor `a`, starting from (n0, u0) at scale factor a0, for an ideal gas
+/// of exponent `gamma`.
+pub fn adiabatic(gamma: f64, n0: f64, u0: f64, a0: f64, a: f64) -> GasState {
     let ratio = a0 / a;
     let n = n0 * ratio.powi(3);
     let u = u0 * ratio.powf(3.0 * (gamma - 1.0));
-    (n, u, (gamma - 1.0) * n * u)
+    GasState {
+        n,
+        u,
+        p: (gamma - 1.0) * n * u,
+    }
 }
 
 /// The scale factor a(t) = (t / t0)^exponent of the power-law model.

@@ -28,12 +28,12 @@
 //! assert_eq!(preset.solve().unwrap().p_star.to_bits(), sol.p_star.to_bits());
 //! assert!((sol.p_star - 1.448).abs() < 1e-3);
 //! assert!((sol.v_star - 0.714).abs() < 1e-3);
-//! assert!((sol.rho_right_star - 5.07).abs() < 1e-2);
+//! assert!((sol.n_right_star - 5.07).abs() < 1e-2);
 //! let Wave::Shock { speed } = sol.right_wave else { panic!("a shock moves right") };
 //! assert!((speed - 0.828).abs() < 1e-3);
 //! // The state at x = x0 lies in the left rarefaction fan, between the left and L* states.
 //! let s = sol.sample(0.0);
-//! assert!(s.rho < 10.0 && s.rho > sol.rho_left_star);
+//! assert!(s.n < 10.0 && s.n > sol.n_left_star);
 //! ```
 
 pub mod flrw;

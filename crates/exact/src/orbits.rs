@@ -13,6 +13,24 @@
 //! singularities; the integrands are then smooth and periodic in chi, and the trapezoidal
 //! rule converges exponentially.
 
+/// The shape r = p / (1 + e cos chi) of a bound orbit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrbitShape {
+    /// Semi-latus rectum.
+    pub p: f64,
+    /// Eccentricity.
+    pub e: f64,
+}
+
+/// What one radial period of a bound orbit accumulates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PeriodIntegrals {
+    /// Azimuth swept, Delta phi (2 pi plus the periastron advance).
+    pub delta_phi: f64,
+    /// Coordinate time elapsed: the radial period.
+    pub delta_t: f64,
+}
+
 /// A bound, eccentric equatorial orbit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EquatorialOrbit {
@@ -119,16 +137,19 @@ impl EquatorialOrbit {
     }
 
     /// Semi-latus rectum p and eccentricity e of r = p / (1 + e cos chi).
-    pub fn p_e(&self) -> (f64, f64) {
+    pub fn shape(&self) -> OrbitShape {
         let e = (self.r_a - self.r_p) / (self.r_a + self.r_p);
-        (self.r_p * (1.0 + e), e)
+        OrbitShape {
+            p: self.r_p * (1.0 + e),
+            e,
+        }
     }
 
-    /// Integrals over one radial period: (Delta phi, Delta t), by the trapezoidal rule in chi
-    /// with `n` points on [0, 2 pi) (spectrally accurate; n = 512 reaches round-off here).
-    pub fn period_integrals(&self, n: usize) -> (f64, f64) {
+    /// Integrals over one radial period, by the trapezoidal rule in chi with `n` points on
+    /// [0, 2 pi) (spectrally accurate; n = 512 reaches round-off here).
+    pub fn period_integrals(&self, n: usize) -> PeriodIntegrals {
         let (m, a, en, l) = (self.m, self.a, self.energy, self.ang_mom);
-        let (p, e) = self.p_e();
+        let OrbitShape { p, e } = self.shape();
         let (mut dphi, mut dt) = (0.0, 0.0);
         for k in 0..n {
             let chi = 2.0 * core::f64::consts::PI * k as f64 / n as f64;
@@ -143,16 +164,19 @@ impl EquatorialOrbit {
             dt += (a * (l - a * en) + (r * r + a * a) * big_p / delta) * jac;
         }
         let w = 2.0 * core::f64::consts::PI / n as f64;
-        (dphi * w, dt * w)
+        PeriodIntegrals {
+            delta_phi: dphi * w,
+            delta_t: dt * w,
+        }
     }
 
     /// Periastron advance per radial period, Delta phi - 2 pi.
     pub fn periastron_advance(&self) -> f64 {
-        self.period_integrals(512).0 - 2.0 * core::f64::consts::PI
+        self.period_integrals(512).delta_phi - 2.0 * core::f64::consts::PI
     }
 
     /// Radial period in coordinate time.
     pub fn radial_period(&self) -> f64 {
-        self.period_integrals(512).1
+        self.period_integrals(512).delta_t
     }
 }

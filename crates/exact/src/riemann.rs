@@ -13,8 +13,8 @@
 /// A constant state.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct State {
-    /// Rest-frame density.
-    pub rho: f64,
+    /// Rest-frame baryon number density (the name the other modules and grsph use).
+    pub n: f64,
     /// Pressure.
     pub p: f64,
     /// Velocity normal to the discontinuity (along x).
@@ -39,7 +39,7 @@ pub struct Preset {
 
 impl Preset {
     /// Martí & Müller (2003, Living Rev. Relativ. 6, 7), problem 1: a mildly relativistic
-    /// blast wave, left rho = 10, p = 40/3, right rho = 1 and cold, Gamma = 5/3, t = 0.4. The
+    /// blast wave, left n = 10, p = 40/3, right n = 1 and cold, Gamma = 5/3, t = 0.4. The
     /// cold state's pressure is 1e-6 here, as in grsph's scenes (a positive value keeps its
     /// sound speed defined).
     pub fn marti_mueller_1() -> Self {
@@ -51,8 +51,8 @@ impl Preset {
         }
     }
 
-    /// Martí & Müller (2003), problem 2: the strong blast wave, left rho = 1, p = 1000, right
-    /// rho = 1, p = 0.01, Gamma = 5/3, t = 0.4.
+    /// Martí & Müller (2003), problem 2: the strong blast wave, left n = 1, p = 1000, right
+    /// n = 1, p = 0.01, Gamma = 5/3, t = 0.4.
     pub fn marti_mueller_2() -> Self {
         Self {
             gamma: 5.0 / 3.0,
@@ -70,8 +70,8 @@ impl Preset {
 
 impl State {
     /// A state without tangential velocity.
-    pub fn normal(rho: f64, p: f64, v: f64) -> Self {
-        Self { rho, p, v, vt: 0.0 }
+    pub fn normal(n: f64, p: f64, v: f64) -> Self {
+        Self { n, p, v, vt: 0.0 }
     }
 
     /// Lorentz factor W = (1 - v^2 - vt^2)^(-1/2).
@@ -111,9 +111,9 @@ pub struct Solution {
     /// Velocity of the intermediate states (the contact speed).
     pub v_star: f64,
     /// Density of L* (left of the contact).
-    pub rho_left_star: f64,
+    pub n_left_star: f64,
     /// Density of R* (right of the contact).
-    pub rho_right_star: f64,
+    pub n_right_star: f64,
     /// Tangential velocity of L*.
     pub vt_left_star: f64,
     /// Tangential velocity of R*.
@@ -127,7 +127,7 @@ pub struct Solution {
 /// Errors of the solver.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum RiemannError {
-    /// A state is unphysical (rho <= 0, p <= 0, |v| >= 1) or Gamma is not in (1, 2].
+    /// A state is unphysical (n <= 0, p <= 0, |v| >= 1) or Gamma is not in (1, 2].
     InvalidInput(&'static str, f64),
     /// The states separate into vacuum (not handled).
     Vacuum,
@@ -144,13 +144,13 @@ impl core::fmt::Display for RiemannError {
 
 impl std::error::Error for RiemannError {}
 
-fn enthalpy(gamma: f64, rho: f64, p: f64) -> f64 {
-    1.0 + gamma * p / ((gamma - 1.0) * rho)
+fn enthalpy(gamma: f64, n: f64, p: f64) -> f64 {
+    1.0 + gamma * p / ((gamma - 1.0) * n)
 }
 
-/// Sound speed c_s^2 = Gamma p / (rho h).
-fn sound_speed(gamma: f64, rho: f64, p: f64) -> f64 {
-    (gamma * p / (rho * enthalpy(gamma, rho, p))).sqrt()
+/// Sound speed c_s^2 = Gamma p / (n h).
+fn sound_speed(gamma: f64, n: f64, p: f64) -> f64 {
+    (gamma * p / (n * enthalpy(gamma, n, p))).sqrt()
 }
 
 /// Side of a wave: the left wave moves into the left state (sign -1), the right one into the
@@ -200,7 +200,7 @@ const FAN_STEPS: usize = 2000;
 /// the wave's characteristic speed and vt from the invariant A = h W vt.
 fn fan_rate(gamma: f64, a: &State, big_a: f64, ln_p: f64, v: f64, side: Side) -> f64 {
     let p = ln_p.exp();
-    let rho = a.rho * (p / a.p).powf(1.0 / gamma);
+    let rho = a.n * (p / a.p).powf(1.0 / gamma);
     let h = enthalpy(gamma, rho, p);
     let c = sound_speed(gamma, rho, p);
     let vt = tangential(big_a, h, v);
@@ -240,21 +240,26 @@ fn fan_integrate(
 /// A = [((sqrt(G-1) - c)/(sqrt(G-1) + c)) ((sqrt(G-1) + c_a)/(sqrt(G-1) - c_a))]^(-+2/sqrt(G-1)),
 /// with the upper exponent sign (+) for the left wave; with it, the ODE of [`fan_rate`].
 fn rarefaction(gamma: f64, a: &State, p: f64, side: Side) -> State {
-    let rho = a.rho * (p / a.p).powf(1.0 / gamma);
+    let rho = a.n * (p / a.p).powf(1.0 / gamma);
     if a.vt == 0.0 {
         let c = sound_speed(gamma, rho, p);
-        let ca = sound_speed(gamma, a.rho, a.p);
+        let ca = sound_speed(gamma, a.n, a.p);
         let sg = (gamma - 1.0).sqrt();
         let ratio = ((sg - c) / (sg + c)) * ((sg + ca) / (sg - ca));
         let exponent = -side.sign() * 2.0 / sg;
         let big_a = ratio.powf(exponent);
         let v = ((1.0 + a.v) * big_a - (1.0 - a.v)) / ((1.0 + a.v) * big_a + (1.0 - a.v));
-        return State { rho, p, v, vt: 0.0 };
+        return State {
+            n: rho,
+            p,
+            v,
+            vt: 0.0,
+        };
     }
-    let big_a = enthalpy(gamma, a.rho, a.p) * a.lorentz() * a.vt;
+    let big_a = enthalpy(gamma, a.n, a.p) * a.lorentz() * a.vt;
     let v = fan_integrate(gamma, a, big_a, (a.p.ln(), a.v), p.ln(), FAN_STEPS, side);
     let vt = tangential(big_a, enthalpy(gamma, rho, p), v);
-    State { rho, p, v, vt }
+    State { n: rho, p, v, vt }
 }
 
 /// The state and shock speed behind a shock into state `a` with post-shock pressure `p`
@@ -267,26 +272,26 @@ fn rarefaction(gamma: f64, a: &State, p: f64, side: Side) -> State {
 /// with j > 0 for the right wave and j < 0 for the left one, W_a the full Lorentz factor and
 /// v_a the normal velocity; the tangential velocity follows from h_b W_b vt_b = h_a W_a vt_a.
 fn shock(gamma: f64, a: &State, p: f64, side: Side) -> (State, f64) {
-    let ha = enthalpy(gamma, a.rho, a.p);
+    let ha = enthalpy(gamma, a.n, a.p);
     let k = (gamma - 1.0) * (a.p - p) / (gamma * p);
     let qa = 1.0 + k;
     let qb = -k;
-    let qc = ha * (a.p - p) / a.rho - ha * ha;
+    let qc = ha * (a.p - p) / a.n - ha * ha;
     let hb = (-qb + (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa);
     let rho_b = gamma * p / ((gamma - 1.0) * (hb - 1.0));
-    let j2 = (p - a.p) / (ha / a.rho - hb / rho_b);
+    let j2 = (p - a.p) / (ha / a.n - hb / rho_b);
     let j = side.sign() * j2.sqrt();
     let wa = a.lorentz();
     let wa2 = wa * wa;
-    let r2w2 = a.rho * a.rho * wa2;
+    let r2w2 = a.n * a.n * wa2;
     let vs = (r2w2 * a.v + j * (j2 + r2w2 * (1.0 - a.v * a.v)).sqrt()) / (r2w2 + j2);
     let ws = 1.0 / (1.0 - vs * vs).sqrt();
     let vb = (ha * wa * a.v + ws * (p - a.p) / j)
-        / (ha * wa + (p - a.p) * (ws * a.v / j + 1.0 / (a.rho * wa)));
+        / (ha * wa + (p - a.p) * (ws * a.v / j + 1.0 / (a.n * wa)));
     let vt = tangential(ha * wa * a.vt, hb, vb);
     (
         State {
-            rho: rho_b,
+            n: rho_b,
             p,
             v: vb,
             vt,
@@ -313,8 +318,8 @@ pub fn solve(gamma: f64, left: State, right: State) -> Result<Solution, RiemannE
         return Err(RiemannError::InvalidInput("gamma", gamma));
     }
     for s in [&left, &right] {
-        if !(s.rho > 0.0 && s.rho.is_finite()) {
-            return Err(RiemannError::InvalidInput("rho", s.rho));
+        if !(s.n > 0.0 && s.n.is_finite()) {
+            return Err(RiemannError::InvalidInput("n", s.n));
         }
         if !(s.p > 0.0 && s.p.is_finite()) {
             return Err(RiemannError::InvalidInput("p", s.p));
@@ -358,8 +363,8 @@ pub fn solve(gamma: f64, left: State, right: State) -> Result<Solution, RiemannE
     let v_star = 0.5 * (l_star.v + r_star.v);
     let wave = |a: &State, star: &State, side: Side| -> Wave {
         if p_star < a.p {
-            let ca = sound_speed(gamma, a.rho, a.p);
-            let cs = sound_speed(gamma, star.rho, p_star);
+            let ca = sound_speed(gamma, a.n, a.p);
+            let cs = sound_speed(gamma, star.n, p_star);
             Wave::Rarefaction {
                 head: characteristic(a.v, a.vt, ca, side),
                 tail: characteristic(v_star, star.vt, cs, side),
@@ -376,8 +381,8 @@ pub fn solve(gamma: f64, left: State, right: State) -> Result<Solution, RiemannE
         right,
         p_star,
         v_star,
-        rho_left_star: l_star.rho,
-        rho_right_star: r_star.rho,
+        n_left_star: l_star.n,
+        n_right_star: r_star.n,
         vt_left_star: l_star.vt,
         vt_right_star: r_star.vt,
         left_wave: wave(&left, &l_star, Side::Left),
@@ -407,7 +412,7 @@ impl Solution {
             Side::Left => self.left,
             Side::Right => self.right,
         };
-        let lam = |st: &State| characteristic(st.v, st.vt, sound_speed(g, st.rho, st.p), side);
+        let lam = |st: &State| characteristic(st.v, st.vt, sound_speed(g, st.n, st.p), side);
         // Going from the head (p = p_a) to the tail (p = p*), lambda moves monotonically
         // towards the contact and passes xi once: `reached` says it has.
         let reached = |st: &State| match side {
@@ -416,10 +421,10 @@ impl Solution {
         };
         let at = |lp: f64, v: f64| {
             let p = lp.exp();
-            let rho = a.rho * (p / a.p).powf(1.0 / g);
-            let big_a = enthalpy(g, a.rho, a.p) * a.lorentz() * a.vt;
+            let rho = a.n * (p / a.p).powf(1.0 / g);
+            let big_a = enthalpy(g, a.n, a.p) * a.lorentz() * a.vt;
             State {
-                rho,
+                n: rho,
                 p,
                 v,
                 vt: tangential(big_a, enthalpy(g, rho, p), v),
@@ -440,7 +445,7 @@ impl Solution {
             }
             return rarefaction(g, &a, 0.5 * (lo + hi), side);
         }
-        let big_a = enthalpy(g, a.rho, a.p) * a.lorentz() * a.vt;
+        let big_a = enthalpy(g, a.n, a.p) * a.lorentz() * a.vt;
         let (lp_a, lp_star) = (a.p.ln(), self.p_star.ln());
         let dl = (lp_star - lp_a) / FAN_STEPS as f64;
         let mut node = (lp_a, a.v);
@@ -475,7 +480,7 @@ impl Solution {
                 self.left,
                 self.left_wave,
                 State {
-                    rho: self.rho_left_star,
+                    n: self.n_left_star,
                     p: self.p_star,
                     v: self.v_star,
                     vt: self.vt_left_star,
@@ -485,7 +490,7 @@ impl Solution {
                 self.right,
                 self.right_wave,
                 State {
-                    rho: self.rho_right_star,
+                    n: self.n_right_star,
                     p: self.p_star,
                     v: self.v_star,
                     vt: self.vt_right_star,

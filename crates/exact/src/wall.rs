@@ -25,6 +25,17 @@ pub struct WallShock {
     pub shock_speed: f64,
 }
 
+/// The flow at one point of a wall shock.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallState {
+    /// Rest-frame baryon number density.
+    pub n: f64,
+    /// Speed toward the wall (0 behind the shock).
+    pub v: f64,
+    /// Pressure.
+    pub p: f64,
+}
+
 impl WallShock {
     /// The solution for inflow Lorentz factor `w` > 1 onto a wall, rest density `n1` > 0,
     /// adiabatic exponent 1 < `gamma` <= 2; an error names the argument out of range.
@@ -73,13 +84,27 @@ impl WallShock {
         (1.0 - 1.0 / (self.w * self.w)).sqrt()
     }
 
-    /// Rest density, velocity toward the wall (0 behind the shock) and pressure at distance
-    /// `d` >= 0 from the wall at time `t` (inflow pressure taken as zero).
-    pub fn sample(&self, d: f64, t: f64) -> (f64, f64, f64) {
+    /// The flow at distance `d` >= 0 from the wall at time `t` (inflow pressure taken as
+    /// zero).
+    pub fn sample(&self, d: f64, t: f64) -> WallState {
         if d < self.shock_speed * t {
-            (self.n2, 0.0, self.p2)
+            WallState {
+                n: self.n2,
+                v: 0.0,
+                p: self.p2,
+            }
         } else {
-            (self.n1, self.inflow_speed(), 0.0)
+            WallState {
+                n: self.n1,
+                v: self.inflow_speed(),
+                p: 0.0,
+            }
         }
+    }
+
+    /// The wall shocks of Rosswog (2010, J. Comput. Phys. 229, 8591) and of the validation
+    /// suite: cold gas of rest density 1, Gamma = 5/3, flowing in at Lorentz factor `w`.
+    pub fn standard(w: f64) -> Result<Self, crate::InputError> {
+        Self::new(5.0 / 3.0, w, 1.0)
     }
 }

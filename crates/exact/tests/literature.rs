@@ -25,7 +25,7 @@ fn marti_mueller_problem_1() {
     // so p* is compared at the three decimals of Martí & Müller's 1.448.
     close(s.p_star, 1.448, 3);
     close(s.v_star, 0.7140, 4);
-    close(s.rho_right_star, 5.071, 3);
+    close(s.n_right_star, 5.071, 3);
     let Wave::Shock { speed } = s.right_wave else {
         panic!("right wave is a shock")
     };
@@ -38,7 +38,7 @@ fn marti_mueller_problem_2() {
     let s = solve(5.0 / 3.0, st(1.0, 1000.0, 0.0), st(1.0, 0.01, 0.0)).unwrap();
     close(s.p_star, 18.597, 3);
     close(s.v_star, 0.9604, 4);
-    close(s.rho_right_star, 10.42, 2);
+    close(s.n_right_star, 10.42, 2);
     let Wave::Shock { speed } = s.right_wave else {
         panic!("right wave is a shock")
     };
@@ -61,25 +61,21 @@ fn rankine_hugoniot_across_the_shock() {
         let Wave::Shock { speed } = s.right_wave else {
             panic!("right shock expected")
         };
-        let star = st(s.rho_right_star, s.p_star, s.v_star);
+        let star = st(s.n_right_star, s.p_star, s.v_star);
         // Returns F - V_s U and the sum of the magnitudes of its terms (the round-off scale).
         let fl = |st: &State| {
             let w2 = 1.0 / (1.0 - st.v * st.v);
-            let h = 1.0 + g * st.p / ((g - 1.0) * st.rho);
-            let u = [
-                st.rho * w2.sqrt(),
-                st.rho * h * w2 * st.v,
-                st.rho * h * w2 - st.p,
-            ];
+            let h = 1.0 + g * st.p / ((g - 1.0) * st.n);
+            let u = [st.n * w2.sqrt(), st.n * h * w2 * st.v, st.n * h * w2 - st.p];
             let f = [
-                st.rho * w2.sqrt() * st.v,
-                st.rho * h * w2 * st.v * st.v + st.p,
-                st.rho * h * w2 * st.v,
+                st.n * w2.sqrt() * st.v,
+                st.n * h * w2 * st.v * st.v + st.p,
+                st.n * h * w2 * st.v,
             ];
             let mag = [
                 f[0].abs() + (speed * u[0]).abs(),
-                (st.rho * h * w2 * st.v * st.v).abs() + st.p + (speed * u[1]).abs(),
-                f[2].abs() + (speed * st.rho * h * w2).abs() + (speed * st.p).abs(),
+                (st.n * h * w2 * st.v * st.v).abs() + st.p + (speed * u[1]).abs(),
+                f[2].abs() + (speed * st.n * h * w2).abs() + (speed * st.p).abs(),
             ];
             (
                 [
@@ -128,7 +124,7 @@ fn bad_input_is_an_error() {
     let ok = st(1.0, 1.0, 0.0);
     assert!(solve(2.5, ok, ok).is_err());
     assert!(solve(1.4, State { v: 1.0, ..ok }, ok).is_err());
-    assert!(solve(1.4, State { rho: -1.0, ..ok }, ok).is_err());
+    assert!(solve(1.4, State { n: -1.0, ..ok }, ok).is_err());
 }
 
 /// The presets are the problems above: the same states and index, so the same solutions.
@@ -137,7 +133,7 @@ fn presets_are_the_published_problems() {
     use grsph_exact::riemann::Preset;
     let p1 = Preset::marti_mueller_1().solve().unwrap();
     close(p1.p_star, 1.448, 3);
-    close(p1.rho_right_star, 5.071, 3);
+    close(p1.n_right_star, 5.071, 3);
     let p2 = Preset::marti_mueller_2().solve().unwrap();
     close(p2.p_star, 18.597, 3);
     close(p2.v_star, 0.9604, 4);

@@ -21,9 +21,9 @@ fn schwarzschild_periastron_advance_matches_the_elliptic_integral() {
     for (r0, f) in [(10.0, 0.95), (20.0, 0.8), (12.0, 0.97)] {
         let o = EquatorialOrbit::from_turning_point(1.0, 0.0, r0, f * circular_omega(1.0, 0.0, r0))
             .unwrap();
-        let (p, e) = o.p_e();
+        let grsph_exact::orbits::OrbitShape { p, e } = o.shape();
         let exact = 4.0 * (p / (p - 6.0 + 2.0 * e)).sqrt() * ellip_k(4.0 * e / (p - 6.0 + 2.0 * e));
-        let got = o.period_integrals(512).0;
+        let got = o.period_integrals(512).delta_phi;
         // Both are accurate to round-off (spectral trapezoid, AGM).
         assert!(
             (got - exact).abs() < 1e-11 * exact,
@@ -45,7 +45,7 @@ fn nearly_circular_kerr_orbits_precess_at_the_epicyclic_rate() {
             EquatorialOrbit::from_turning_point(1.0, a, r, om * (1.0 - d))
                 .unwrap()
                 .period_integrals(512)
-                .0
+                .delta_phi
         };
         let got = 2.0 * dphi(5e-6) - dphi(1e-5);
         let kappa2 = om * om * (1.0 - 6.0 / r + 8.0 * a / r.powf(1.5) - 3.0 * a * a / (r * r));
@@ -155,11 +155,11 @@ fn colliding_streams_give_the_wall_shock_state() {
             wall.p2
         );
         assert!(
-            rel(s.rho_left_star, wall.n2) < tol,
+            rel(s.n_left_star, wall.n2) < tol,
             "W = {w}: n* {}",
-            s.rho_left_star
+            s.n_left_star
         );
-        assert!(rel(s.rho_right_star, wall.n2) < tol);
+        assert!(rel(s.n_right_star, wall.n2) < tol);
         assert!(s.v_star.abs() < 1e-12, "W = {w}: v* = {}", s.v_star);
         match (s.left_wave, s.right_wave) {
             (Wave::Shock { speed: l }, Wave::Shock { speed: r }) => {
@@ -187,5 +187,16 @@ fn out_of_range_inputs_are_named_errors() {
     ] {
         assert_eq!(e.what, what, "{e}");
         assert!(e.to_string().starts_with(what), "{e}");
+    }
+}
+
+/// The preset is the validation suite's wall shock: cold gas of n = 1 at Gamma = 5/3.
+#[test]
+fn the_standard_wall_shock_is_cold_unit_density_gas_at_five_thirds() {
+    for w in [2.3, 10.0, 1e5] {
+        assert_eq!(
+            WallShock::standard(w).unwrap(),
+            WallShock::new(5.0 / 3.0, w, 1.0).unwrap()
+        );
     }
 }

@@ -10,9 +10,9 @@ const G: f64 = 5.0 / 3.0;
 
 fn conserved(s: &State) -> [f64; 4] {
     let w = s.lorentz();
-    let h = 1.0 + G * s.p / ((G - 1.0) * s.rho);
-    let rhw2 = s.rho * h * w * w;
-    [s.rho * w, rhw2 * s.v, rhw2 * s.vt, rhw2 - s.p]
+    let h = 1.0 + G * s.p / ((G - 1.0) * s.n);
+    let rhw2 = s.n * h * w * w;
+    [s.n * w, rhw2 * s.v, rhw2 * s.vt, rhw2 - s.p]
 }
 
 fn flux(s: &State) -> [f64; 4] {
@@ -92,7 +92,7 @@ fn conservation_holds_without_tangential_velocity() {
 
 #[test]
 fn conservation_holds_with_tangential_velocity() {
-    let t = |rho, p, v, vt| State { rho, p, v, vt };
+    let t = |n, p, v, vt| State { n, p, v, vt };
     // Pons et al. (2000): the strong blast wave with tangential velocity on either side.
     check(t(1.0, 1000.0, 0.0, 0.0), t(1.0, 0.01, 0.0, 0.9));
     check(t(1.0, 1000.0, 0.0, 0.9), t(1.0, 0.01, 0.0, 0.0));

@@ -14,15 +14,21 @@
 use crate::{Kernel, by_dim, pos};
 use core::f64::consts::PI;
 
-/// Wendland C2, support 2h.
+/// Wendland C2, support 2h. With s = q / 2 and t = max(1 - s, 0): f = t^3 (1 + 3s) in 1D
+/// (psi_{2,1}), t^4 (1 + 4s) in 2D and 3D (psi_{3,1}); Wendland (1995), Dehnen & Aly (2012,
+/// table 1). sigma = 5/8, 7/(4 pi), 21/(16 pi) in 1, 2, 3D.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct WendlandC2;
 
-/// Wendland C4, support 2h.
+/// Wendland C4, support 2h. With s = q / 2 and t = max(1 - s, 0): f = t^5 (1 + 5s + 8s^2) in
+/// 1D (psi_{2,2}), t^6 (1 + 6s + 35/3 s^2) in 2D and 3D (psi_{3,2}). sigma = 3/4, 9/(4 pi),
+/// 495/(256 pi) in 1, 2, 3D.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct WendlandC4;
 
-/// Wendland C6, support 2h.
+/// Wendland C6, support 2h. With s = q / 2 and t = max(1 - s, 0): f = t^7 (1 + 7s + 19s^2 +
+/// 21s^3) in 1D (psi_{2,3}), t^8 (1 + 8s + 25s^2 + 32s^3) in 2D and 3D (psi_{3,3}). sigma =
+/// 55/64, 39/(14 pi), 1365/(512 pi) in 1, 2, 3D.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct WendlandC6;
 

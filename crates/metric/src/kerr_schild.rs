@@ -1,14 +1,6 @@
 //! Kerr spacetime in Cartesian Kerr-Schild coordinates (ingoing, horizon-penetrating).
 //!
-//! g_{mu nu} = eta_{mu nu} + f l_mu l_nu (Kerr & Schild 1965; e.g. Visser 2007, eq. 40), with
-//! r the spheroidal radius of [`crate::spheroidal`],
-//!   f   = 2 M r^3 / (r^4 + a^2 z^2),
-//!   l_mu = (1, (r x + a y) / (r^2 + a^2), (r y - a x) / (r^2 + a^2), z / r).
-//! l is null for both eta and g, so g^{mu nu} = eta^{mu nu} - f l^mu l^nu with
-//! l^mu = eta^{mu nu} l_nu = (-1, l_1, l_2, l_3), and det g = det eta: sqrt(-g) = 1.
-//! The spin points along +z for a > 0. At a = 0 this is Schwarzschild in ingoing
-//! Eddington-Finkelstein form. The 3+1 split is alpha = 1 / sqrt(1 + f),
-//! beta^i = f l_i / (1 + f), gamma_ij = delta_ij + f l_i l_j, gamma^ij = delta_ij - f l_i l_j / (1 + f).
+//! (The formulas are documented on [`KerrSchild`], which is public.)
 
 use crate::error::positive;
 use crate::spheroidal::Spheroidal;
@@ -18,6 +10,18 @@ use crate::{
 };
 
 /// Kerr black hole of mass `m` and spin `a` (|a| < m) in Cartesian Kerr-Schild coordinates.
+///
+/// g_{mu nu} = eta_{mu nu} + f l_mu l_nu (Kerr & Schild 1965; e.g. Visser 2007, eq. 40), with
+/// r the Boyer-Lindquist radius, the positive root of (x^2 + y^2) / (r^2 + a^2) + z^2 / r^2 = 1:
+///
+/// - f = 2 M r^3 / (r^4 + a^2 z^2),
+/// - l_mu = (1, (r x + a y) / (r^2 + a^2), (r y - a x) / (r^2 + a^2), z / r).
+///
+/// l is null for both eta and g, so g^{mu nu} = eta^{mu nu} - f l^mu l^nu with
+/// l^mu = eta^{mu nu} l_nu = (-1, l_1, l_2, l_3), and det g = det eta: sqrt(-g) = 1.
+/// The spin points along +z for a > 0. At a = 0 this is Schwarzschild in ingoing
+/// Eddington-Finkelstein form. The 3+1 split is alpha = 1 / sqrt(1 + f),
+/// beta^i = f l_i / (1 + f), gamma_ij = delta_ij + f l_i l_j, gamma^ij = delta_ij - f l_i l_j / (1 + f).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct KerrSchild {
     m: f64,

@@ -11,6 +11,21 @@ use rayon::prelude::*;
 /// (dx/dt, dS/dt, de/dt) of one particle.
 type Rates = ([f64; 3], [f64; 3], f64);
 
+/// The Lorentz factor W = sqrt(1 + gamma^ij S_i S_j) of a dust particle (S_i = U_i, the
+/// covariant spatial 4-velocity) and S^i = gamma^ij S_j: the one place both are computed (the
+/// right-hand side, the run's initial energy and its diagnostics all call this).
+#[inline]
+pub fn dust_lorentz(gamma_up: &[[f64; 3]; 3], s: &[f64; 3]) -> (f64, [f64; 3]) {
+    let mut s_up = [0.0; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            s_up[i] += gamma_up[i][j] * s[j];
+        }
+    }
+    let w = (1.0 + s_up[0] * s[0] + s_up[1] * s[1] + s_up[2] * s[2]).sqrt();
+    (w, s_up)
+}
+
 /// Test particles on geodesics of metric `M`.
 #[derive(Clone, Copy, Debug)]
 pub struct Geodesics<M> {
@@ -38,14 +53,7 @@ impl<M: Metric> Geodesics<M> {
             .map(|a| {
                 let m = crate::system::evaluate_at(&self.metric, t, state, a)?;
                 let s = [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]];
-                let g = &m.split.gamma_up;
-                let mut s_up = [0.0; 3];
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s_up[i] += g[i][j] * s[j];
-                    }
-                }
-                let w = (1.0 + s_up[0] * s[0] + s_up[1] * s[1] + s_up[2] * s[2]).sqrt();
+                let (w, s_up) = dust_lorentz(&m.split.gamma_up, &s);
                 let alpha = m.split.alpha;
                 let v: [f64; 3] =
                     core::array::from_fn(|i| alpha * s_up[i] / w - m.split.beta_up[i]);

@@ -44,14 +44,14 @@ pub mod reconstruct;
 mod state;
 mod system;
 
-pub use dust::Geodesics;
+pub use dust::{Geodesics, dust_lorentz};
 pub use eos::{Eos, IdealGas, Polytrope};
 pub use params::{
     Dissipation, DissipationModel, DissipationParams, FullDissipation, GradientEstimate, Ideal,
     Limiter, Reconstruction, SphParams,
 };
 pub use state::{Derived, State};
-pub use system::{PairTerms, Sph, char_speeds, permute};
+pub use system::{PairTerms, Sph, Sym3, char_speeds, permute};
 
 use grsph_metric::DomainError;
 use grsph_neighbors::NeighborError;

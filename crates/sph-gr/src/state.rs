@@ -111,7 +111,7 @@ pub struct Derived {
     pub lapse: Vec<f64>,
     /// Shift beta^i at the particle.
     pub shift: [Vec<f64>; 3],
-    /// gamma^ij at the particle, in the order xx, xy, xz, yy, yz, zz.
+    /// gamma^ij at the particle, in the order of [`crate::Sym3`] (xx, xy, xz, yy, yz, zz).
     pub gamma_up: [Vec<f64>; 6],
     /// Largest characteristic coordinate speed along the D coordinate axes (for the Courant
     /// condition).

@@ -117,7 +117,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     #[inline]
     pub(super) fn signal_speed(&self, a: usize, e: &[f64; 3]) -> f64 {
         let d = &self.derived;
-        let g: [f64; 6] = core::array::from_fn(|k| d.gamma_up[k][a]);
+        let g = Sym3(core::array::from_fn(|k| d.gamma_up[k][a]));
         let (lp, lm) = char_speeds(
             d.lapse[a],
             &[d.shift[0][a], d.shift[1][a], d.shift[2][a]],

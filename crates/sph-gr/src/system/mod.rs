@@ -21,8 +21,8 @@ use density::*;
 use primitives::*;
 
 pub use layout::permute;
-pub use primitives::char_speeds;
 pub(crate) use primitives::evaluate_at;
+pub use primitives::{Sym3, char_speeds};
 
 /// A fluid of SPH particles on a fixed background spacetime: metric `M`, kernel `K`, equation of
 /// state `E`, dissipation terms `Dm` and dimension `D` are compile-time choices; parameters

@@ -77,7 +77,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     let (lp, lm) = char_speeds(
                         m.split.alpha,
                         &m.split.beta_up,
-                        &[g[0][0], g[0][1], g[0][2], g[1][1], g[1][2], g[2][2]],
+                        &Sym3::from_matrix(g),
                         &prim.vel_up,
                         prim.lorentz,
                         cs,
@@ -90,7 +90,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     sqrt_g: m.sqrt_minus_g,
                     alpha: m.split.alpha,
                     beta: m.split.beta_up,
-                    gamma_up: [g[0][0], g[0][1], g[0][2], g[1][1], g[1][2], g[2][2]],
+                    gamma_up: Sym3::from_matrix(g),
                     grav,
                     grav_t,
                     cs,
@@ -136,7 +136,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 out.s_dn[k][a] = o.grav[k];
             }
             for k in 0..6 {
-                d.gamma_up[k][a] = o.gamma_up[k];
+                d.gamma_up[k][a] = o.gamma_up.0[k];
             }
             // eq. (39): de/dt gets -(sqrt(-g) / 2N) T^{mu nu} d_t g_{mu nu}.
             out.e[a] = -o.grav_t;
@@ -162,6 +162,37 @@ pub(crate) fn evaluate_at<M: Metric>(
     Ok(metric.evaluate(&ev))
 }
 
+/// A symmetric 3x3 matrix (gamma^ij) as its six independent entries in the order xx, xy, xz,
+/// yy, yz, zz: the one place that order is written (`Derived::gamma_up` stores the same six
+/// per particle).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sym3(pub [f64; 6]);
+
+impl Sym3 {
+    /// The six entries of a symmetric matrix (its upper triangle is read).
+    #[inline]
+    pub fn from_matrix(m: &[[f64; 3]; 3]) -> Self {
+        Self([m[0][0], m[0][1], m[0][2], m[1][1], m[1][2], m[2][2]])
+    }
+
+    /// The full matrix.
+    #[inline]
+    pub fn to_matrix(&self) -> [[f64; 3]; 3] {
+        let g = &self.0;
+        [[g[0], g[1], g[2]], [g[1], g[3], g[4]], [g[2], g[4], g[5]]]
+    }
+
+    /// The quadratic form M^ij xi_i xi_j.
+    #[inline]
+    pub fn quad(&self, xi: &[f64; 3]) -> f64 {
+        let g = &self.0;
+        g[0] * xi[0] * xi[0]
+            + g[3] * xi[1] * xi[1]
+            + g[5] * xi[2] * xi[2]
+            + 2.0 * (g[1] * xi[0] * xi[1] + g[2] * xi[0] * xi[2] + g[4] * xi[1] * xi[2])
+    }
+}
+
 /// Per-particle output of the con2prim pass.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct PrimOut {
@@ -169,7 +200,7 @@ pub(super) struct PrimOut {
     sqrt_g: f64,
     alpha: f64,
     beta: [f64; 3],
-    gamma_up: [f64; 6],
+    gamma_up: Sym3,
     grav: [f64; 3],
     grav_t: f64,
     cs: f64,
@@ -184,17 +215,13 @@ pub(super) struct PrimOut {
 pub fn char_speeds(
     alpha: f64,
     beta_up: &[f64; 3],
-    gamma_up: &[f64; 6],
+    gamma_up: &Sym3,
     vel_up: &[f64; 3],
     lorentz: f64,
     cs: f64,
     xi: &[f64; 3],
 ) -> (f64, f64) {
-    let g = gamma_up;
-    let gxx = g[0] * xi[0] * xi[0]
-        + g[3] * xi[1] * xi[1]
-        + g[5] * xi[2] * xi[2]
-        + 2.0 * (g[1] * xi[0] * xi[1] + g[2] * xi[0] * xi[2] + g[4] * xi[1] * xi[2]);
+    let gxx = gamma_up.quad(xi);
     let one_minus_v2 = 1.0 / (lorentz * lorentz);
     let v2 = 1.0 - one_minus_v2;
     let v_xi = vel_up[0] * xi[0] + vel_up[1] * xi[1] + vel_up[2] * xi[2];
