@@ -9,7 +9,12 @@ use crate::plot::{Panel, Series, Style, figure};
 use crate::problems::{
     self, Knobs, RiemannCase, exact_of, l1, mm1_case, mm2_case, orbit_scene_with, orbit_track_of,
 };
-use grsph_io::Snapshot;
+use crate::scene::{base_scene, scene_text};
+use grsph_io::scene::{
+    EosSpec, FluidState, GradientKind, IntegratorKind, KernelKind, Lattice, ParticlesSpec,
+    ReconstructionKind, RiemannLattice, SpacetimeSpec,
+};
+use grsph_io::{Scene, Snapshot};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
@@ -31,8 +36,8 @@ struct Config {
 
 const fn cfg(
     label: &'static str,
-    kernel: &'static str,
-    integrator: &'static str,
+    kernel: KernelKind,
+    integrator: IntegratorKind,
     courant: f64,
     switch: bool,
 ) -> Config {
@@ -43,42 +48,110 @@ const fn cfg(
             integrator,
             courant,
             switch,
-            reconstruction: "none",
-            gradient: "",
+            reconstruction: ReconstructionKind::None,
+            gradient: None,
         },
     }
 }
 
 /// The baseline (M4, RK3) with the dissipation on reconstructed jumps.
-const fn recon(label: &'static str, limiter: &'static str, gradient: &'static str) -> Config {
-    let mut c = cfg(label, "M4", "ssp_rk3", 0.3, true);
+const fn recon(label: &'static str, limiter: ReconstructionKind, gradient: GradientKind) -> Config {
+    let mut c = cfg(label, KernelKind::M4, IntegratorKind::SspRk3, 0.3, true);
     c.knobs.reconstruction = limiter;
-    c.knobs.gradient = gradient;
+    c.knobs.gradient = Some(gradient);
     c
 }
 
 /// The baseline and one-at-a-time variations around it.
-const BASE: Config = cfg("M4, RK3, C 0.3, switch", "M4", "ssp_rk3", 0.3, true);
-const M6: Config = cfg("M6", "M6", "ssp_rk3", 0.3, true);
-const C2: Config = cfg("Wendland C2", "wendland_c2", "ssp_rk3", 0.3, true);
-const C4: Config = cfg("Wendland C4", "wendland_c4", "ssp_rk3", 0.3, true);
-const C6: Config = cfg("Wendland C6", "wendland_c6", "ssp_rk3", 0.3, true);
-const RK2: Config = cfg("SSP-RK2", "M4", "ssp_rk2", 0.3, true);
-const LEAPFROG: Config = cfg("leapfrog", "M4", "leapfrog", 0.3, true);
-const COURANT_LOW: Config = cfg("Courant 0.15", "M4", "ssp_rk3", 0.15, true);
-const COURANT_HIGH: Config = cfg("Courant 0.6", "M4", "ssp_rk3", 0.6, true);
-const CONSTANT_ALPHA: Config = cfg("constant alpha = 1", "M4", "ssp_rk3", 0.3, false);
-const VAN_LEER: Config = recon("van Leer, kernel gradient", "van_leer", "kernel");
-const VAN_LEER_MATRIX: Config = recon("van Leer, matrix gradient", "van_leer", "matrix");
-const MINMOD: Config = recon("minmod, kernel gradient", "minmod", "kernel");
+const BASE: Config = cfg(
+    "M4, RK3, C 0.3, switch",
+    KernelKind::M4,
+    IntegratorKind::SspRk3,
+    0.3,
+    true,
+);
+const M6: Config = cfg("M6", KernelKind::M6, IntegratorKind::SspRk3, 0.3, true);
+const C2: Config = cfg(
+    "Wendland C2",
+    KernelKind::WendlandC2,
+    IntegratorKind::SspRk3,
+    0.3,
+    true,
+);
+const C4: Config = cfg(
+    "Wendland C4",
+    KernelKind::WendlandC4,
+    IntegratorKind::SspRk3,
+    0.3,
+    true,
+);
+const C6: Config = cfg(
+    "Wendland C6",
+    KernelKind::WendlandC6,
+    IntegratorKind::SspRk3,
+    0.3,
+    true,
+);
+const RK2: Config = cfg("SSP-RK2", KernelKind::M4, IntegratorKind::SspRk2, 0.3, true);
+const LEAPFROG: Config = cfg(
+    "leapfrog",
+    KernelKind::M4,
+    IntegratorKind::Leapfrog,
+    0.3,
+    true,
+);
+const COURANT_LOW: Config = cfg(
+    "Courant 0.15",
+    KernelKind::M4,
+    IntegratorKind::SspRk3,
+    0.15,
+    true,
+);
+const COURANT_HIGH: Config = cfg(
+    "Courant 0.6",
+    KernelKind::M4,
+    IntegratorKind::SspRk3,
+    0.6,
+    true,
+);
+const CONSTANT_ALPHA: Config = cfg(
+    "constant alpha = 1",
+    KernelKind::M4,
+    IntegratorKind::SspRk3,
+    0.3,
+    false,
+);
+const VAN_LEER: Config = recon(
+    "van Leer, kernel gradient",
+    ReconstructionKind::VanLeer,
+    GradientKind::Kernel,
+);
+const VAN_LEER_MATRIX: Config = recon(
+    "van Leer, matrix gradient",
+    ReconstructionKind::VanLeer,
+    GradientKind::Matrix,
+);
+const MINMOD: Config = recon(
+    "minmod, kernel gradient",
+    ReconstructionKind::Minmod,
+    GradientKind::Kernel,
+);
 const VAN_LEER_CONSTANT_ALPHA: Config = {
-    let mut c = recon("van Leer, constant alpha = 1", "van_leer", "kernel");
+    let mut c = recon(
+        "van Leer, constant alpha = 1",
+        ReconstructionKind::VanLeer,
+        GradientKind::Kernel,
+    );
     c.knobs.switch = false;
     c
 };
 const VAN_LEER_M6: Config = {
-    let mut c = recon("van Leer, M6", "van_leer", "kernel");
-    c.knobs.kernel = "M6";
+    let mut c = recon(
+        "van Leer, M6",
+        ReconstructionKind::VanLeer,
+        GradientKind::Kernel,
+    );
+    c.knobs.kernel = KernelKind::M6;
     c
 };
 
@@ -106,7 +179,7 @@ struct Record {
 }
 
 /// The scene text of one run of a configuration at a level.
-type SceneFn = Box<dyn Fn(&Config, f64) -> String>;
+type SceneFn = Box<dyn Fn(&Config, f64) -> Scene>;
 
 /// The errors, particle count and steps of one run, from its output folder.
 type ErrorsFn = Box<dyn Fn(&Path) -> Result<(Errors, usize, u64), String>>;
@@ -155,7 +228,7 @@ fn riemann_problem(
         scene: Box::new(move |cfg, level| {
             // M6 reaches 3h (2.4h for M4 at eta 1.2): the transverse box must be wider.
             let mut c = c.clone();
-            if cfg.knobs.kernel == "M6" {
+            if cfg.knobs.kernel == KernelKind::M6 {
                 c.width_cells *= 1.25;
             }
             problems::riemann_scene_with(&c, level as usize, &cfg.knobs)
@@ -168,7 +241,7 @@ fn riemann_problem(
             let ex = |a: usize| sol.sample((s.x[a][0] - c.interface) / t);
             let keep = |a: usize| s.x[a][0] >= c.window.0 && s.x[a][0] <= c.window.1;
             let e = Errors {
-                main: l1(&s, &keep, &|a| s.n[a], &|a| ex(a).rho),
+                main: l1(&s, &keep, &|a| s.n[a], &|a| ex(a).n),
                 more: [
                     l1(&s, &keep, &|a| s.v[a][0], &|a| ex(a).v),
                     l1(&s, &keep, &|a| s.p[a], &|a| ex(a).p),
@@ -195,13 +268,13 @@ fn wall_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
         hi: 1.0,
         interface: 0.0,
         window: (-0.4, 0.4),
-        kernel: "M4",
+        kernel: KernelKind::M4,
         width_cells: 8.0,
         accel: 0.3,
-        lattice: "cubic",
+        lattice: RiemannLattice::Cubic,
         perturbation: 0.0,
         alpha_u: None,
-        reconstruction: "none",
+        reconstruction: ReconstructionKind::None,
         boundary_supports: 0.0,
     };
     Problem {
@@ -213,7 +286,7 @@ fn wall_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
         levels,
         scene: Box::new(move |cfg, level| {
             let mut c = case.clone();
-            if cfg.knobs.kernel == "M6" {
+            if cfg.knobs.kernel == KernelKind::M6 {
                 c.width_cells *= 1.25;
             }
             problems::riemann_scene_with(&c, level as usize, &cfg.knobs)
@@ -221,14 +294,13 @@ fn wall_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
         errors: Box::new(|dir| {
             let s = last_snapshot(dir)?;
             let t = s.time;
-            let ex =
-                grsph_exact::wall::WallShock::new(5.0 / 3.0, W, 1.0).map_err(|e| e.to_string())?;
+            let ex = grsph_exact::wall::WallShock::standard(W).map_err(|e| e.to_string())?;
             let keep = |a: usize| s.x[a][0].abs() < 0.4;
             let sample = |a: usize| ex.sample(s.x[a][0].abs(), t);
-            let main = l1(&s, &keep, &|a| s.n[a], &|a| sample(a).0) / ex.n2;
+            let main = l1(&s, &keep, &|a| s.n[a], &|a| sample(a).n) / ex.n2;
             // The exact velocity is odd in x: -v on the right side.
             let lv = l1(&s, &keep, &|a| s.v[a][0], &|a| {
-                sample(a).1 * -s.x[a][0].signum()
+                sample(a).v * -s.x[a][0].signum()
             });
             Ok((
                 Errors {
@@ -264,7 +336,7 @@ fn orbit_problem(configs: Vec<Config>, levels: Vec<f64>) -> Result<Problem, Stri
             orbit_scene_with(
                 "kerr",
                 10.0,
-                "prograde",
+                grsph_io::scene::Sense::Prograde,
                 factor,
                 10.0 * t_r,
                 t_r / n,
@@ -308,8 +380,14 @@ fn problems(quick: bool) -> Result<Vec<Problem>, String> {
             ),
             orbit_problem(
                 vec![
-                    cfg("SSP-RK3", "M4", "ssp_rk3", 0.3, true),
-                    cfg("leapfrog", "M4", "leapfrog", 0.3, true),
+                    cfg("SSP-RK3", KernelKind::M4, IntegratorKind::SspRk3, 0.3, true),
+                    cfg(
+                        "leapfrog",
+                        KernelKind::M4,
+                        IntegratorKind::Leapfrog,
+                        0.3,
+                        true,
+                    ),
                 ],
                 vec![100.0, 200.0, 400.0],
             )?,
@@ -351,9 +429,15 @@ fn problems(quick: bool) -> Result<Vec<Problem>, String> {
         ),
         orbit_problem(
             vec![
-                cfg("SSP-RK3", "M4", "ssp_rk3", 0.3, true),
-                cfg("SSP-RK2", "M4", "ssp_rk2", 0.3, true),
-                cfg("leapfrog", "M4", "leapfrog", 0.3, true),
+                cfg("SSP-RK3", KernelKind::M4, IntegratorKind::SspRk3, 0.3, true),
+                cfg("SSP-RK2", KernelKind::M4, IntegratorKind::SspRk2, 0.3, true),
+                cfg(
+                    "leapfrog",
+                    KernelKind::M4,
+                    IntegratorKind::Leapfrog,
+                    0.3,
+                    true,
+                ),
             ],
             vec![100.0, 200.0, 400.0, 800.0, 1600.0],
         )?,
@@ -484,43 +568,24 @@ fn run_child(
 /// A periodic 3D box of ideal gas with a velocity field (W up to about 1.2), M6, full
 /// dissipation: a few steps at 1e5 and 1e6 particles for bytes per particle and time per
 /// particle-step.
-fn box_scene(side: usize) -> String {
-    let spacing = 1.0 / side as f64;
-    format!(
-        r#"name = "cost_box_{side}"
-dimension = 3
-end_time = 1.0
-
-[spacetime]
-kind = "minkowski"
-
-[domain]
-lo = [0.0, 0.0, 0.0]
-hi = [1.0, 1.0, 1.0]
-periodic = [true, true, true]
-
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-
-[kernel]
-kind = "M6"
-
-[particles]
-kind = "uniform"
-lattice = "cubic"
-spacing = {spacing:?}
-state = {{ n = 1.0, p = 1.0, v = [0.3, 0.2, 0.0] }}
-perturbation = 0.1
-
-[integrator]
-kind = "ssp_rk3"
-courant = 0.3
-
-[output]
-every = 1.0
-"#
-    )
+fn box_scene(side: usize) -> Scene {
+    let particles = ParticlesSpec::Uniform {
+        lattice: Lattice::Cubic,
+        spacing: 1.0 / side as f64,
+        state: FluidState {
+            n: 1.0,
+            p: 1.0,
+            v: [0.3, 0.2, 0.0],
+        },
+        perturbation: 0.1,
+    };
+    let eos = EosSpec::IdealGas { gamma: 5.0 / 3.0 };
+    let name = format!("cost_box_{side}");
+    let mut s = base_scene(&name, 3, 1.0, SpacetimeSpec::Minkowski, eos, particles);
+    s.domain = crate::problems::periodic_unit_box(3);
+    s.kernel.kind = KernelKind::M6;
+    s.output.every = 1.0;
+    s
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -614,8 +679,8 @@ pub(crate) fn main(quick: bool, only: Option<&str>) -> ExitCode {
                     c.label.replace(|ch: char| !ch.is_ascii_alphanumeric(), "_")
                 );
                 let dir = runs.join(&name);
-                let text = (p.scene)(c, level);
-                let res = run_child(&dir, &text, threads, None)
+                let res = scene_text(&(p.scene)(c, level))
+                    .and_then(|text| run_child(&dir, &text, threads, None))
                     .and_then(|u| (p.errors)(&dir).map(|(e, n, s)| (u, e, n, s)));
                 let rec = match res {
                     Ok((usage, e, particles, steps)) => Record {
@@ -666,7 +731,9 @@ pub(crate) fn main(quick: bool, only: Option<&str>) -> ExitCode {
         for (side, steps) in [(46usize, 3u64), (100, 2)] {
             let dir = runs.join(format!("cost_box_{side}"));
             eprintln!("accuracy: cost box {side}^3 ...");
-            match run_child(&dir, &box_scene(side), threads, Some(steps)) {
+            let ran = scene_text(&box_scene(side))
+                .and_then(|text| run_child(&dir, &text, threads, Some(steps)));
+            match ran {
                 Ok(u) => cost.push((side * side * side, steps, u, Ok(()))),
                 Err(e) => cost.push((side * side * side, steps, Usage::default(), Err(e))),
             }

@@ -1,6 +1,10 @@
 //! Running a scene through the same path as `grsph run`, and reading back what it wrote.
 
 use grsph::run::{RunOptions, RunSummary, run};
+use grsph_io::scene::{
+    DomainSpec, EffectsSpec, EosSpec, IntegratorSpec, KernelSpec, OutputSpec, ParticlesSpec,
+    SpacetimeSpec,
+};
 use grsph_io::{Scene, Snapshot};
 use std::path::Path;
 use std::time::Instant;
@@ -78,9 +82,43 @@ fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
     })
 }
 
-/// Runs scene text into `root/<name>`, replacing an earlier validation run there (or, with
+/// A scene with the tables a validation scene leaves at their defaults: no seed, no box,
+/// the default kernel, effects, integrator and output (the problems set what they vary).
+pub(crate) fn base_scene(
+    name: &str,
+    dimension: usize,
+    end_time: f64,
+    spacetime: SpacetimeSpec,
+    eos: EosSpec,
+    particles: ParticlesSpec,
+) -> Scene {
+    Scene {
+        name: name.to_owned(),
+        description: String::new(),
+        dimension,
+        end_time,
+        seed: 0,
+        spacetime,
+        domain: DomainSpec::default(),
+        eos,
+        kernel: KernelSpec::default(),
+        particles,
+        effects: EffectsSpec::default(),
+        integrator: IntegratorSpec::default(),
+        output: OutputSpec::default(),
+    }
+}
+
+/// The scene's text as the run stores it: the scene written as TOML and read back (so that
+/// what runs is exactly what the snapshots record).
+pub(crate) fn scene_text(scene: &Scene) -> Result<String, String> {
+    scene.to_toml().map_err(|e| e.to_string())
+}
+
+/// Runs a scene into `root/<name>`, replacing an earlier validation run there (or, with
 /// `--reuse`, reading that run back if it ran the same text to the end).
-pub(crate) fn run_scene(root: &Path, name: &str, text: &str) -> Result<Output, String> {
+pub(crate) fn run_scene(root: &Path, name: &str, scene: &Scene) -> Result<Output, String> {
+    let text = &scene_text(scene)?;
     let scene = Scene::from_toml(text, name).map_err(|e| e.to_string())?;
     let dir = root.join(name);
     if REUSE.load(std::sync::atomic::Ordering::Relaxed)

@@ -10,50 +10,34 @@ const T_END: f64 = 0.3;
 /// Angular bins of the shock-radius measurement.
 const BINS: usize = 64;
 
-fn blast_scene(per_length: usize, lattice: &str) -> String {
-    format!(
-        r#"name = "blast_2d_{lattice}_{per_length}"
-description = "cylindrical relativistic blast wave, {per_length} particles per unit length, {lattice} lattice"
-dimension = 2
-end_time = {t}
-
-[spacetime]
-kind = "minkowski"
-
-[domain]
-lo = [-0.5, -0.5]
-hi = [0.5, 0.5]
-periodic = [true, true]
-
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-
-[kernel]
-kind = "M6"
-
-[particles]
-kind = "blast"
-lattice = "{lattice}"
-spacing = {a}
-ambient = {{ n = 1.0, p = {pa} }}
-p_blast = {pb}
-radius = {r}
-center = [0.0, 0.0, 0.0]
-
-[integrator]
-kind = "ssp_rk3"
-courant = 0.3
-
-[output]
-every = {t}
-"#,
-        t = f(T_END),
-        a = f(1.0 / per_length as f64),
-        pa = f(P_AMBIENT),
-        pb = f(P_BLAST),
-        r = f(R_BLAST),
-    )
+fn blast_scene(per_length: usize, lattice: Lattice) -> Scene {
+    let particles = ParticlesSpec::Blast {
+        spacing: 1.0 / per_length as f64,
+        lattice,
+        ambient: FluidState {
+            n: 1.0,
+            p: P_AMBIENT,
+            v: [0.0; 3],
+        },
+        p_blast: P_BLAST,
+        radius: R_BLAST,
+        center: [0.0; 3],
+    };
+    let eos = EosSpec::IdealGas { gamma: GAMMA };
+    let name = format!("blast_2d_{}_{per_length}", lattice.name());
+    let mut s = base_scene(&name, 2, T_END, SpacetimeSpec::Minkowski, eos, particles);
+    s.description = format!(
+        "cylindrical relativistic blast wave, {per_length} particles per unit length, {} lattice",
+        lattice.name()
+    );
+    s.domain = DomainSpec {
+        lo: vec![-0.5, -0.5],
+        hi: vec![0.5, 0.5],
+        periodic: vec![true, true],
+    };
+    s.kernel.kind = KernelKind::M6;
+    s.output.every = T_END;
+    s
 }
 
 /// The shock radius in each of `BINS` equal angular bins about the centre: the largest radius
@@ -82,7 +66,7 @@ pub(super) fn shock_radii(s: &Snapshot) -> Vec<(f64, f64)> {
 
 struct BlastRun {
     per_length: usize,
-    lattice: &'static str,
+    lattice: Lattice,
     particles: usize,
     mean: f64,
     spread: f64,
@@ -115,16 +99,16 @@ pub(super) fn blast_2d(ctx: &Ctx) -> Result<Section, String> {
     let mut runs = Vec::new();
     let mut last = Vec::new();
     for (per_length, lattice) in [
-        (64, "glass"),
-        (128, "glass"),
-        (256, "glass"),
-        (128, "cubic"),
+        (64, Lattice::Glass),
+        (128, Lattice::Glass),
+        (256, Lattice::Glass),
+        (128, Lattice::Cubic),
     ] {
-        let text = blast_scene(per_length, lattice);
+        let scene = blast_scene(per_length, lattice);
         let out = run_scene(
             &ctx.runs,
-            &format!("blast_2d_{lattice}_{per_length}"),
-            &text,
+            &format!("blast_2d_{}_{per_length}", lattice.name()),
+            &scene,
         )?;
         if (out.last.time - T_END).abs() > 1e-9 {
             return Err(format!("the blast run ended at t = {}", out.last.time));
@@ -156,7 +140,7 @@ pub(super) fn blast_2d(ctx: &Ctx) -> Result<Section, String> {
         let _ = writeln!(
             sec.body,
             "| {} | {} | {} | {:.4} | {:.4} | {:.2} | {:.4} | {:.3} | {:.1} |",
-            run.lattice,
+            run.lattice.name(),
             run.per_length,
             run.particles,
             run.mean,
@@ -169,7 +153,10 @@ pub(super) fn blast_2d(ctx: &Ctx) -> Result<Section, String> {
         last.push((lattice, per_length, r));
         runs.push(run);
     }
-    let glass: Vec<&BlastRun> = runs.iter().filter(|r| r.lattice == "glass").collect();
+    let glass: Vec<&BlastRun> = runs
+        .iter()
+        .filter(|r| r.lattice == Lattice::Glass)
+        .collect();
     let _ = writeln!(
         sec.body,
         "\nThe mean radius converges: {:.4}, {:.4}, {:.4} (successive differences {:.1e}, {:.1e}).",
@@ -224,9 +211,9 @@ pub(super) fn blast_2d(ctx: &Ctx) -> Result<Section, String> {
     // The shock radius against angle for the finest glass run and the cubic run.
     let series: Vec<Series> = last
         .iter()
-        .filter(|(l, p, _)| *p == 128 || (*l == "glass" && *p == 256))
+        .filter(|(l, p, _)| *p == 128 || (*l == Lattice::Glass && *p == 256))
         .map(|(l, p, r)| Series {
-            label: format!("{l}, {p} per length"),
+            label: format!("{}, {p} per length", l.name()),
             points: r
                 .iter()
                 .enumerate()

@@ -6,7 +6,8 @@ pub(super) fn flrw(ctx: &Ctx) -> Result<Section, String> {
     let (t0, p_exp, t_end, n0, p0) = (1.0, 2.0 / 3.0, 4.0, 1.0, 0.2);
     let u0 = p0 / ((GAMMA - 1.0) * n0);
     let a_end = grsph_exact::flrw::scale_factor(t0, p_exp, t_end);
-    let (n_ex, u_ex, _) = grsph_exact::flrw::adiabatic(GAMMA, n0, u0, 1.0, a_end);
+    let nominal = grsph_exact::flrw::adiabatic(GAMMA, n0, u0, 1.0, a_end);
+    let (n_ex, u_ex) = (nominal.n, nominal.u);
     let mut sec = Section {
         title: "FLRW: adiabatic expansion of a uniform gas (d_t g term of eq. 39)".into(),
         ..Section::default()
@@ -22,46 +23,26 @@ pub(super) fn flrw(ctx: &Ctx) -> Result<Section, String> {
     let dts = [0.2, 0.1, 0.05];
     let (mut en, mut eu) = (Vec::new(), Vec::new());
     for &dt in &dts {
-        let text = format!(
-            r#"name = "flrw"
-dimension = 3
-end_time = {t_end}
-
-[spacetime]
-kind = "flrw"
-t0 = {t0}
-exponent = {p_exp}
-
-[domain]
-lo = [0.0, 0.0, 0.0]
-hi = [1.0, 1.0, 1.0]
-periodic = [true, true, true]
-
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-
-[particles]
-kind = "uniform"
-lattice = "cubic"
-spacing = 0.125
-state = {{ n = {n0}, p = {p0} }}
-
-[integrator]
-kind = "ssp_rk3"
-fixed_dt = {dt}
-
-[output]
-every = {t_end}
-"#,
-            t_end = f(t_end),
-            t0 = f(t0),
-            p_exp = f(p_exp),
-            n0 = f(n0),
-            p0 = f(p0),
-            dt = f(dt),
-        );
-        let out = run_scene(&ctx.runs, &format!("flrw_{dt}"), &text)?;
+        let particles = ParticlesSpec::Uniform {
+            lattice: Lattice::Cubic,
+            spacing: 0.125,
+            state: FluidState {
+                n: n0,
+                p: p0,
+                v: [0.0; 3],
+            },
+            perturbation: 0.0,
+        };
+        let spacetime = SpacetimeSpec::Flrw {
+            t0,
+            exponent: p_exp,
+        };
+        let eos = EosSpec::IdealGas { gamma: GAMMA };
+        let mut scene = base_scene("flrw", 3, t_end, spacetime, eos, particles);
+        scene.domain = periodic_unit_box(3);
+        scene.integrator.fixed_dt = Some(dt);
+        scene.output.every = t_end;
+        let out = run_scene(&ctx.runs, &format!("flrw_{dt}"), &scene)?;
         let s = &out.last;
         if (s.time - t_end).abs() > 1e-9 {
             return Err(format!("FLRW run ended at t = {}, not {t_end}", s.time));
@@ -72,10 +53,9 @@ every = {t_end}
             .map_err(|e| e.to_string())?;
         let (mut dn, mut du) = (0.0f64, 0.0f64);
         for a in 0..s.len() {
-            let (n_a, u_a, _) =
-                grsph_exact::flrw::adiabatic(GAMMA, first.n[a], first.u[a], 1.0, a_end);
-            dn = dn.max((s.n[a] / n_a - 1.0).abs());
-            du = du.max((s.u[a] / u_a - 1.0).abs());
+            let ex = grsph_exact::flrw::adiabatic(GAMMA, first.n[a], first.u[a], 1.0, a_end);
+            dn = dn.max((s.n[a] / ex.n - 1.0).abs());
+            du = du.max((s.u[a] / ex.u - 1.0).abs());
         }
         en.push(dn);
         eu.push(du);

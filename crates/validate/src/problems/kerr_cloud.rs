@@ -21,41 +21,30 @@ pub(super) fn kerr_cloud(ctx: &Ctx) -> Result<Section, String> {
     );
     let (mut ee, mut el) = (Vec::new(), Vec::new());
     for &dt in &dts {
-        let text = format!(
-            r#"name = "kerr_cloud"
-dimension = 3
-end_time = {t}
-
-[spacetime]
-kind = "kerr_schild"
-mass = 1.0
-spin = 0.9
-
-[domain]
-lo = [14.0, -2.0, -2.0]
-hi = [18.0, 2.0, 2.0]
-
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-
-[particles]
-kind = "uniform"
-lattice = "cubic"
-spacing = 0.5
-state = {{ n = 1.0, p = 0.01, v = [0.0, 0.25, 0.0] }}
-
-[integrator]
-kind = "ssp_rk3"
-fixed_dt = {dt}
-
-[output]
-every = {t}
-"#,
-            t = f(t_end),
-            dt = f(dt),
-        );
-        let out = run_scene(&ctx.runs, &format!("kerr_cloud_{dt}"), &text)?;
+        let particles = ParticlesSpec::Uniform {
+            lattice: Lattice::Cubic,
+            spacing: 0.5,
+            state: FluidState {
+                n: 1.0,
+                p: 0.01,
+                v: [0.0, 0.25, 0.0],
+            },
+            perturbation: 0.0,
+        };
+        let spacetime = SpacetimeSpec::KerrSchild {
+            mass: 1.0,
+            spin: 0.9,
+        };
+        let eos = EosSpec::IdealGas { gamma: GAMMA };
+        let mut scene = base_scene("kerr_cloud", 3, t_end, spacetime, eos, particles);
+        scene.domain = DomainSpec {
+            lo: vec![14.0, -2.0, -2.0],
+            hi: vec![18.0, 2.0, 2.0],
+            periodic: Vec::new(),
+        };
+        scene.integrator.fixed_dt = Some(dt);
+        scene.output.every = t_end;
+        let out = run_scene(&ctx.runs, &format!("kerr_cloud_{dt}"), &scene)?;
         // Totals from the first and last snapshots (the diagnostics table has a row at the
         // start of every step, so none at the end time).
         let first = Snapshot::read(out.summary.snapshots.first().ok_or("no snapshot")?)

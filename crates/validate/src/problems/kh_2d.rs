@@ -21,64 +21,33 @@ const RESOLUTIONS: [usize; 3] = [32, 64, 128];
 
 /// The scene at `per_length` particles per unit length, with the default dissipation or
 /// with the viscosity and conductivity off (`inviscid`).
-fn kh_scene(per_length: usize, inviscid: bool) -> String {
-    let (effects, tag) = if inviscid {
-        (
-            "\n[effects]\nviscosity = false\nconductivity = false\n",
-            "_inviscid",
-        )
-    } else {
-        ("", "")
+fn kh_scene(per_length: usize, inviscid: bool) -> Scene {
+    let tag = if inviscid { "_inviscid" } else { "" };
+    let particles = ParticlesSpec::ShearLayers {
+        spacing: 1.0 / per_length as f64,
+        lattice: Lattice::Hexagonal,
+        n: N0,
+        p: P0,
+        velocity: V_SHEAR,
+        width: WIDTH,
+        amplitude: AMPLITUDE,
+        sigma: SIGMA,
+        mode: 1,
     };
-    format!(
-        r#"name = "kh_2d{tag}_{per_length}"
-description = "relativistic Kelvin-Helmholtz instability, {per_length} particles per unit length"
-dimension = 2
-end_time = {t}
-
-[spacetime]
-kind = "minkowski"
-
-[domain]
-lo = [0.0, 0.0]
-hi = [1.0, 1.0]
-periodic = [true, true]
-
-[eos]
-kind = "ideal_gas"
-gamma = {g}
-
-[kernel]
-kind = "M6"
-
-[particles]
-kind = "shear_layers"
-spacing = {a}
-n = {n}
-p = {p}
-velocity = {v}
-width = {w}
-amplitude = {amp}
-sigma = {s}
-
-[integrator]
-kind = "ssp_rk3"
-courant = 0.3
-
-[output]
-every = {e}
-{effects}"#,
-        t = f(T_END),
-        g = f(GAMMA_KH),
-        a = f(1.0 / per_length as f64),
-        n = f(N0),
-        p = f(P0),
-        v = f(V_SHEAR),
-        w = f(WIDTH),
-        amp = f(AMPLITUDE),
-        s = f(SIGMA),
-        e = f(EVERY),
-    )
+    let eos = EosSpec::IdealGas { gamma: GAMMA_KH };
+    let name = format!("kh_2d{tag}_{per_length}");
+    let mut s = base_scene(&name, 2, T_END, SpacetimeSpec::Minkowski, eos, particles);
+    s.description = format!(
+        "relativistic Kelvin-Helmholtz instability, {per_length} particles per unit length"
+    );
+    s.domain = periodic_unit_box(2);
+    s.kernel.kind = KernelKind::M6;
+    s.output.every = EVERY;
+    if inviscid {
+        s.effects.viscosity = false;
+        s.effects.conductivity = false;
+    }
+    s
 }
 
 /// The amplitude of the seeded mode (one wavelength across the unit box) in v^y: the

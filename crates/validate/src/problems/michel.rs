@@ -2,46 +2,36 @@
 
 use super::*;
 
-fn michel_scene(count: usize, t_end: f64) -> String {
-    format!(
-        r#"name = "michel_{count}"
-dimension = 3
-end_time = {t}
-
-[spacetime]
-kind = "kerr_schild"
-mass = 1.0
-spin = 0.0
-
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-
-[particles]
-kind = "michel"
-sonic_radius = 8.0
-sonic_density = 1.0
-accretion_radius = 2.1
-boundary_radius = 21.0
-outer_radius = 27.0
-count = {count}
-
-# A smooth, shock-free inflow: no shock dissipation is called for (the switch would see the
-# converging flow as compression and heat it).
-[effects]
-viscosity = false
-conductivity = false
-switch = false
-
-[integrator]
-kind = "ssp_rk3"
-courant = 0.3
-
-[output]
-every = {t}
-"#,
-        t = f(t_end),
-    )
+fn michel_scene(count: usize, t_end: f64) -> Scene {
+    let particles = ParticlesSpec::Michel {
+        sonic_radius: 8.0,
+        sonic_density: 1.0,
+        accretion_radius: 2.1,
+        inner_boundary_radius: None,
+        boundary_radius: 21.0,
+        outer_radius: 27.0,
+        count,
+    };
+    let spacetime = SpacetimeSpec::KerrSchild {
+        mass: 1.0,
+        spin: 0.0,
+    };
+    let eos = EosSpec::IdealGas { gamma: GAMMA };
+    let mut s = base_scene(
+        &format!("michel_{count}"),
+        3,
+        t_end,
+        spacetime,
+        eos,
+        particles,
+    );
+    // A smooth, shock-free inflow: no shock dissipation is called for (the switch would see
+    // the converging flow as compression and heat it).
+    s.effects.viscosity = false;
+    s.effects.conductivity = false;
+    s.effects.switch = false;
+    s.output.every = t_end;
+    s
 }
 
 pub(super) fn michel(ctx: &Ctx) -> Result<Section, String> {

@@ -3,9 +3,13 @@
 //! holds the registry and the analysis they share (L1 norms, convergence orders).
 
 use crate::plot::{Panel, Series, Style, figure};
-use crate::scene::{Output, all_snapshots, run_scene};
+use crate::scene::{Output, all_snapshots, base_scene, run_scene};
 use crate::{Check, Cmp, Ctx, Section};
-use grsph_io::Snapshot;
+use grsph_io::scene::{
+    DomainSpec, EosSpec, FluidState, GradientKind, IntegratorKind, IntegratorSpec, KernelKind,
+    Lattice, OrbitSpec, ParticlesSpec, ReconstructionKind, RiemannLattice, Sense, SpacetimeSpec,
+};
+use grsph_io::{Scene, Snapshot};
 use std::fmt::Write as _;
 
 mod blast_2d;
@@ -57,6 +61,15 @@ pub(crate) fn all() -> Vec<Problem> {
     ]
 }
 
+/// The unit box [0, 1]^d, periodic on every axis.
+pub(crate) fn periodic_unit_box(d: usize) -> DomainSpec {
+    DomainSpec {
+        lo: vec![0.0; d],
+        hi: vec![1.0; d],
+        periodic: vec![true; d],
+    }
+}
+
 /// Least-squares slope of ln(err) against ln(x), negated: err ~ x^-order.
 pub(crate) fn order(x: &[f64], err: &[f64]) -> f64 {
     let pts: Vec<(f64, f64)> = x
@@ -73,16 +86,6 @@ pub(crate) fn order(x: &[f64], err: &[f64]) -> f64 {
     let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
     -sxy / sxx
-}
-
-pub(crate) fn f(v: f64) -> String {
-    // TOML float literal.
-    let s = format!("{v:?}");
-    if s.contains('.') || s.contains('e') || s.contains("inf") {
-        s
-    } else {
-        format!("{s}.0")
-    }
 }
 
 /// Volume of each particle, V_a = nu_a / N_a.

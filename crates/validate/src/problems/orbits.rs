@@ -27,62 +27,56 @@ const ECC_STEPS: [f64; 3] = [400.0, 800.0, 1600.0];
 pub(crate) fn orbit_scene(
     metric: &str,
     radius: f64,
-    sense: &str,
+    sense: Sense,
     factor: f64,
     t_end: f64,
     dt: f64,
     every: f64,
-) -> String {
-    orbit_scene_with(metric, radius, sense, factor, t_end, dt, every, "ssp_rk3")
+) -> Scene {
+    orbit_scene_with(
+        metric,
+        radius,
+        sense,
+        factor,
+        t_end,
+        dt,
+        every,
+        IntegratorKind::SspRk3,
+    )
 }
 
-/// As [`orbit_scene`] with the scene integrator named `integrator`.
+/// As [`orbit_scene`] with the scene integrator `integrator`.
 pub(crate) fn orbit_scene_with(
     metric: &str,
     radius: f64,
-    sense: &str,
+    sense: Sense,
     factor: f64,
     t_end: f64,
     dt: f64,
     every: f64,
-    integrator: &str,
-) -> String {
+    integrator: IntegratorKind,
+) -> Scene {
     let spacetime = if metric == "schwarzschild" {
-        "kind = \"schwarzschild_isotropic\"\nmass = 1.0".to_owned()
+        SpacetimeSpec::SchwarzschildIsotropic { mass: 1.0 }
     } else {
-        format!(
-            "kind = \"kerr_boyer_lindquist\"\nmass = 1.0\nspin = {}",
-            f(KERR_SPIN)
-        )
+        SpacetimeSpec::KerrBoyerLindquist {
+            mass: 1.0,
+            spin: KERR_SPIN,
+        }
     };
-    format!(
-        r#"name = "orbit"
-dimension = 3
-end_time = {t}
-
-[spacetime]
-{spacetime}
-
-[eos]
-kind = "dust"
-
-[particles]
-kind = "geodesics"
-orbits = [{{ radius = {r}, sense = "{sense}", omega_factor = {fac} }}]
-
-[integrator]
-kind = "{integrator}"
-fixed_dt = {dt}
-
-[output]
-every = {every}
-"#,
-        t = f(t_end),
-        r = f(radius),
-        fac = f(factor),
-        dt = f(dt),
-        every = f(every),
-    )
+    let particles = ParticlesSpec::Geodesics {
+        list: Vec::new(),
+        orbits: vec![OrbitSpec {
+            radius,
+            sense,
+            omega_factor: factor,
+        }],
+    };
+    let mut s = base_scene("orbit", 3, t_end, spacetime, EosSpec::Dust, particles);
+    s.integrator.kind = integrator;
+    s.integrator.fixed_dt = Some(dt);
+    s.output.every = every;
+    s
 }
 
 /// Unwrapped azimuth and areal radius over all snapshots: (t, phi, r).
@@ -139,43 +133,77 @@ pub(super) fn orbits(ctx: &Ctx) -> Result<Section, String> {
     let steps_per = [400.0, 800.0, 1600.0];
     let mut phase_plot = Vec::new();
     let mut radius_plot = Vec::new();
-    let circular: Vec<(&str, &str, f64, &str)> = vec![
-        ("Schwarzschild r = 10M", "schwarzschild", 10.0, "prograde"),
-        ("Schwarzschild ISCO 6M", "schwarzschild", 6.0, "prograde"),
-        ("Kerr prograde r = 10M", "kerr", 10.0, "prograde"),
-        ("Kerr retrograde r = 10M", "kerr", 10.0, "retrograde"),
+    // (label, spacetime, radius, sense, marginally stable: the ISCO's looser checks).
+    let circular: Vec<(&str, &str, f64, Sense, bool)> = vec![
+        (
+            "Schwarzschild r = 10M",
+            "schwarzschild",
+            10.0,
+            Sense::Prograde,
+            false,
+        ),
+        (
+            "Schwarzschild ISCO 6M",
+            "schwarzschild",
+            6.0,
+            Sense::Prograde,
+            true,
+        ),
+        (
+            "Kerr prograde r = 10M",
+            "kerr",
+            10.0,
+            Sense::Prograde,
+            false,
+        ),
+        (
+            "Kerr retrograde r = 10M",
+            "kerr",
+            10.0,
+            Sense::Retrograde,
+            false,
+        ),
         (
             "Kerr prograde ISCO",
             "kerr",
             isco(1.0, KERR_SPIN),
-            "prograde",
+            Sense::Prograde,
+            true,
         ),
         (
             "Kerr retrograde ISCO",
             "kerr",
             isco(1.0, -KERR_SPIN),
-            "retrograde",
+            Sense::Retrograde,
+            true,
         ),
     ];
-    for (label, metric, r0, sense) in circular {
+    for (label, metric, r0, sense, marginal) in circular {
         let a = match (metric, sense) {
             ("schwarzschild", _) => 0.0,
-            (_, "prograde") => KERR_SPIN,
-            _ => -KERR_SPIN,
+            (_, Sense::Prograde) => KERR_SPIN,
+            (_, Sense::Retrograde) => -KERR_SPIN,
         };
         let omega = circular_omega(1.0, a, r0);
         let period = 2.0 * std::f64::consts::PI / omega;
         let t_end = 100.0 * period;
         let mut errs = Vec::new();
         for (k, &n) in steps_per.iter().enumerate() {
-            let name = format!("orbit_{metric}_{sense}_{r0:.3}_{n}");
+            let sense_name = match sense {
+                Sense::Prograde => "prograde",
+                Sense::Retrograde => "retrograde",
+            };
+            let name = format!("orbit_{metric}_{sense_name}_{r0:.3}_{n}");
             let out = run_scene(
                 &ctx.runs,
                 &name,
                 &orbit_scene(metric, r0, sense, 1.0, t_end, period / n, period / 4.0),
             )?;
             // Retrograde orbits run clockwise (phi decreases); omega is the magnitude.
-            let sign = if sense == "retrograde" { -1.0 } else { 1.0 };
+            let sign = match sense {
+                Sense::Prograde => 1.0,
+                Sense::Retrograde => -1.0,
+            };
             let track: Vec<(f64, f64, f64)> = orbit_track(metric, &out)?
                 .into_iter()
                 .map(|(t, phi, r)| (t, sign * phi, r))
@@ -209,7 +237,7 @@ pub(super) fn orbits(ctx: &Ctx) -> Result<Section, String> {
                         .collect(),
                     style: Style::Line,
                 });
-                if label.contains("ISCO") {
+                if marginal {
                     sec.checks.push(Check::new(
                         &format!("{label}: radius drift over 100 orbits (N = {n})"),
                         drift,
@@ -228,7 +256,7 @@ pub(super) fn orbits(ctx: &Ctx) -> Result<Section, String> {
                 }
             }
         }
-        if label.contains("ISCO") {
+        if marginal {
             sec.checks.push(Check::new(
                 &format!("{label}: order of the phase error in dt"),
                 order(&steps_per, &errs),
@@ -279,7 +307,7 @@ pub(super) fn orbits(ctx: &Ctx) -> Result<Section, String> {
                 &orbit_scene(
                     metric,
                     10.0,
-                    "prograde",
+                    Sense::Prograde,
                     factor,
                     10.0 * t_r,
                     t_r / n,

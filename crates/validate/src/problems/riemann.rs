@@ -15,20 +15,20 @@ pub(crate) struct RiemannCase {
     pub(crate) hi: f64,
     pub(crate) interface: f64,
     pub(crate) window: (f64, f64),
-    pub(crate) kernel: &'static str,
+    pub(crate) kernel: KernelKind,
     /// Transverse box width in units of the right state's lattice spacing (3D only).
     pub(crate) width_cells: f64,
     /// Acceleration-criterion coefficient of the time step (0: Courant condition only).
     pub(crate) accel: f64,
-    /// Scene lattice of the Riemann generator (`cubic`, `close_packed`; 2D/3D only).
-    pub(crate) lattice: &'static str,
+    /// Scene lattice of the Riemann generator (2D/3D only).
+    pub(crate) lattice: RiemannLattice,
     /// Random displacement in units of the smallest lattice spacing (0: none).
     pub(crate) perturbation: f64,
     /// Conductivity coefficient `effects.alpha_u` (the scene default when `None`).
     pub(crate) alpha_u: Option<f64>,
-    /// `effects.reconstruction` of the validation's scene (`none`, `van_leer`, `minmod`; the
-    /// accuracy sweep sets its own through `Knobs`).
-    pub(crate) reconstruction: &'static str,
+    /// `effects.reconstruction` of the validation's scene (the accuracy sweep sets its own
+    /// through `Knobs`).
+    pub(crate) reconstruction: ReconstructionKind,
     /// `particles.boundary_supports`: held end layers this many kernel supports thick (0: open
     /// ends).
     pub(crate) boundary_supports: f64,
@@ -47,144 +47,108 @@ pub(super) struct RiemannRun {
 /// The numerical choices a scene makes, varied by the accuracy sweep (`cargo xtask accuracy`).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Knobs {
-    /// Scene kernel name (`M4`, `M6`, `wendland_c2`, ...).
-    pub(crate) kernel: &'static str,
-    /// Scene integrator name (`ssp_rk3`, `ssp_rk2`, `leapfrog`).
-    pub(crate) integrator: &'static str,
+    pub(crate) kernel: KernelKind,
+    pub(crate) integrator: IntegratorKind,
     pub(crate) courant: f64,
     /// The Morris & Monaghan switch; false keeps alpha = alpha_max = 1.
     pub(crate) switch: bool,
-    /// `effects.reconstruction` (`none`, `van_leer`, `minmod`); `none` writes no line.
-    pub(crate) reconstruction: &'static str,
-    /// `effects.gradient` (`kernel`, `matrix`); empty writes no line.
-    pub(crate) gradient: &'static str,
+    pub(crate) reconstruction: ReconstructionKind,
+    /// `effects.gradient` (unset: the scene default).
+    pub(crate) gradient: Option<GradientKind>,
 }
 
 impl Knobs {
     /// What the validation suite uses.
-    pub(crate) fn validation(kernel: &'static str) -> Self {
+    pub(crate) fn validation(kernel: KernelKind) -> Self {
         Self {
             kernel,
-            integrator: "ssp_rk3",
+            integrator: IntegratorKind::SspRk3,
             courant: 0.3,
             switch: true,
-            reconstruction: "none",
-            gradient: "",
+            reconstruction: ReconstructionKind::None,
+            gradient: None,
         }
-    }
-
-    /// The extra `[effects]` lines of the reconstruction choice (none for the default).
-    pub(crate) fn effects_lines(&self) -> String {
-        let mut s = String::new();
-        if self.reconstruction != "none" {
-            s += &format!("\nreconstruction = \"{}\"", self.reconstruction);
-        }
-        if !self.gradient.is_empty() {
-            s += &format!("\ngradient = \"{}\"", self.gradient);
-        }
-        s
     }
 }
 
-fn riemann_scene(c: &RiemannCase, count_left: usize) -> String {
+fn riemann_scene(c: &RiemannCase, count_left: usize) -> Scene {
     let mut k = Knobs::validation(c.kernel);
     k.reconstruction = c.reconstruction;
     riemann_scene_with(c, count_left, &k)
 }
 
 /// The scene of Riemann problem `c` with `count_left` particles along x on the left.
-pub(crate) fn riemann_scene_with(c: &RiemannCase, count_left: usize, k: &Knobs) -> String {
+pub(crate) fn riemann_scene_with(c: &RiemannCase, count_left: usize, k: &Knobs) -> Scene {
     let nu_spacing = (c.interface - c.lo) / count_left as f64;
-    let (lo, hi, periodic) = if c.dim == 1 {
-        (f(c.lo), f(c.hi), "false".to_owned())
+    let domain = if c.dim == 1 {
+        DomainSpec {
+            lo: vec![c.lo],
+            hi: vec![c.hi],
+            periodic: vec![false],
+        }
     } else {
         // Right-state volume spacing a_R = a_L (n_L / n_R)^(1/D); the transverse width a
         // multiple of it.
         let a_r = nu_spacing * (c.left[0] / c.right[0]).powf(1.0 / c.dim as f64);
-        let w = f(c.width_cells * a_r);
-        let t = c.dim - 1;
-        (
-            format!("{}{}", f(c.lo), ", 0.0".repeat(t)),
-            format!("{}{}", f(c.hi), format!(", {w}").repeat(t)),
-            format!("false{}", ", true".repeat(t)),
-        )
+        let w = c.width_cells * a_r;
+        let mut d = DomainSpec {
+            lo: vec![c.lo],
+            hi: vec![c.hi],
+            periodic: vec![false],
+        };
+        for _ in 1..c.dim {
+            d.lo.push(0.0);
+            d.hi.push(w);
+            d.periodic.push(true);
+        }
+        d
     };
-    let st = |s: [f64; 4]| {
-        format!(
-            "{{ n = {}, p = {}, v = [{}, {}, 0.0] }}",
-            f(s[0]),
-            f(s[1]),
-            f(s[2]),
-            f(s[3])
-        )
+    let st = |s: [f64; 4]| FluidState {
+        n: s[0],
+        p: s[1],
+        v: [s[2], s[3], 0.0],
     };
-    format!(
-        r#"name = "{key}_{count_left}"
-dimension = {dim}
-end_time = {t}
-
-[spacetime]
-kind = "minkowski"
-
-[domain]
-lo = [{lo}]
-hi = [{hi}]
-periodic = [{periodic}]
-
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-
-[kernel]
-kind = "{kernel}"
-
-[particles]
-kind = "riemann"
-interface = {x0}
-count_left = {count_left}
-left = {l}
-right = {r}
-lattice = "{lattice}"
-perturbation = {perturbation}
-boundary_supports = {boundary_supports}
-
-[effects]
-switch = {switch}{alpha_u}{recon}
-
-[integrator]
-kind = "{integrator}"
-courant = {courant}
-accel = {accel}
-max_dt = 0.01
-
-[output]
-every = {t}
-"#,
-        accel = f(c.accel),
-        lattice = c.lattice,
-        perturbation = f(c.perturbation),
-        boundary_supports = f(c.boundary_supports),
-        alpha_u = c
-            .alpha_u
-            .map(|a| format!("\nalpha_u = {}", f(a)))
-            .unwrap_or_default(),
-        key = c.key,
-        dim = c.dim,
-        t = f(c.t_end),
-        kernel = k.kernel,
-        switch = k.switch,
-        recon = k.effects_lines(),
-        integrator = k.integrator,
-        courant = f(k.courant),
-        x0 = f(c.interface),
-        l = st(c.left),
-        r = st(c.right),
-    )
+    let particles = ParticlesSpec::Riemann {
+        interface: c.interface,
+        count_left,
+        left: st(c.left),
+        right: st(c.right),
+        lattice: c.lattice,
+        perturbation: c.perturbation,
+        boundary_supports: c.boundary_supports,
+    };
+    let eos = EosSpec::IdealGas { gamma: GAMMA };
+    let name = format!("{}_{count_left}", c.key);
+    let mut s = base_scene(
+        &name,
+        c.dim,
+        c.t_end,
+        SpacetimeSpec::Minkowski,
+        eos,
+        particles,
+    );
+    s.domain = domain;
+    s.kernel.kind = k.kernel;
+    s.effects.switch = k.switch;
+    if let Some(a) = c.alpha_u {
+        s.effects.alpha_u = a;
+    }
+    s.effects.reconstruction = k.reconstruction;
+    s.effects.gradient = k.gradient;
+    s.integrator = IntegratorSpec {
+        kind: k.integrator,
+        courant: k.courant,
+        accel: c.accel,
+        max_dt: 0.01,
+        fixed_dt: None,
+    };
+    s.output.every = c.t_end;
+    s
 }
 
 pub(crate) fn exact_of(c: &RiemannCase) -> Result<riemann::Solution, String> {
     let s = |a: [f64; 4]| State {
-        rho: a[0],
+        n: a[0],
         p: a[1],
         v: a[2],
         vt: a[3],
@@ -209,7 +173,7 @@ pub(super) fn riemann_runs(
         let t = s.time;
         let ex = |a: usize| sol.sample((s.x[a][0] - c.interface) / t);
         let keep = |a: usize| s.x[a][0] >= c.window.0 && s.x[a][0] <= c.window.1;
-        let l1n = l1(s, &keep, &|a| s.n[a], &|a| ex(a).rho);
+        let l1n = l1(s, &keep, &|a| s.n[a], &|a| ex(a).n);
         let l1v = l1(s, &keep, &|a| s.v[a][0], &|a| ex(a).v);
         let l1p = l1(s, &keep, &|a| s.p[a], &|a| ex(a).p);
         let l1t = l1(s, &keep, &|a| s.v[a][1], &|a| ex(a).vt);
@@ -324,7 +288,7 @@ pub(super) fn riemann_plot(
     let mut panels = Vec::new();
     let quantities: Vec<Quantity<'_>> = {
         let mut q: Vec<Quantity<'_>> = vec![
-            ("n", Box::new(|e: &State| e.rho), Box::new(|k| s.n[k])),
+            ("n", Box::new(|e: &State| e.n), Box::new(|k| s.n[k])),
             ("v_x", Box::new(|e: &State| e.v), Box::new(|k| s.v[k][0])),
             ("P", Box::new(|e: &State| e.p), Box::new(|k| s.p[k])),
         ];
@@ -444,7 +408,11 @@ pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
         // In 3D the window is |x - x0| < 0.4, the one of the Phantom figures the targets derive
         // from (issue 11); the undisturbed 0.9 < x < 1 would dilute L1 by adding volume.
         window: if dim == 1 { (0.1, 1.0) } else { (0.1, 0.9) },
-        kernel: if dim == 1 { "M4" } else { "M6" },
+        kernel: if dim == 1 {
+            KernelKind::M4
+        } else {
+            KernelKind::M6
+        },
         width_cells: 10.0,
         accel: 0.3,
         // A cubic lattice expanded or compressed along x keeps its layers flat and stacked:
@@ -454,7 +422,11 @@ pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
         // Glass (relaxed, disordered) rather than close-packed layers with a random
         // displacement: the displacement's density noise (6% in 2D) rang in the left state
         // for the whole run; a glass starts at 0.1% (docs/multid-shocks.md).
-        lattice: if dim == 1 { "cubic" } else { "glass" },
+        lattice: if dim == 1 {
+            RiemannLattice::Cubic
+        } else {
+            RiemannLattice::Glass
+        },
         perturbation: 0.0,
         // In 3D the right state's kernel (its spacing is 2.15 times the left's) is wider than
         // the shocked shell; full conductivity spreads heat a kernel ahead of the shock. 0.1 (as
@@ -465,7 +437,11 @@ pub(crate) fn mm1_case(dim: usize) -> RiemannCase {
         // 3.5a): at 42k L1(n) 0.272 -> 0.205, L1(v) 0.037 -> 0.024 (docs/multid-shocks.md). The
         // 1D problem keeps the paper's raw differences (its reconstructed figures are in the
         // accuracy sweep).
-        reconstruction: if dim == 1 { "none" } else { "van_leer" },
+        reconstruction: if dim == 1 {
+            ReconstructionKind::None
+        } else {
+            ReconstructionKind::VanLeer
+        },
         // In 3D the tube is x in [0, 1] between held end layers two kernel supports thick, as
         // Phantom's (fixed boundary particles at both x-ends): no rarefaction from an open end,
         // and at equal particle number a spacing 1.4 times finer than in [-0.2, 1.2].
@@ -488,7 +464,7 @@ pub(super) fn mm1_1d(ctx: &Ctx) -> Result<Section, String> {
          shell density {:.4}. L1 over x in [0.1, 1].\n\n{}\nOrders (over the finest three): n {:.2}, v {:.2}, P {:.2}.\n",
         sol.p_star,
         sol.v_star,
-        sol.rho_right_star,
+        sol.n_right_star,
         riemann_table(&runs, false),
         o[0],
         o[1],
@@ -511,16 +487,16 @@ pub(crate) fn mm2_case() -> RiemannCase {
         // The open left end at -0.2 disturbs x < 0.127 by t = 0.4 (sound speed 0.816 of the hot
         // left state), so the window starts at 0.15.
         window: (0.15, 1.0),
-        kernel: "M4",
+        kernel: KernelKind::M4,
         width_cells: 7.0,
         // Courant condition only (the acceleration criterion is a Newtonian estimate). The
         // step is set by the shell either way: a first run with accel = 0.3 took the same
         // ~5e-6 steps, because the shell's h is 37 times smaller than outside.
         accel: 0.0,
-        lattice: "cubic",
+        lattice: RiemannLattice::Cubic,
         perturbation: 0.0,
         alpha_u: None,
-        reconstruction: "none",
+        reconstruction: ReconstructionKind::None,
         boundary_supports: 0.0,
     }
 }
@@ -547,7 +523,7 @@ pub(super) fn mm2_1d(ctx: &Ctx) -> Result<Section, String> {
         sol.p_star,
         sol.v_star,
         w_shell,
-        sol.rho_right_star,
+        sol.n_right_star,
         match sol.right_wave {
             riemann::Wave::Shock { speed } => (speed - sol.v_star) * 0.4,
             riemann::Wave::Rarefaction { .. } => 0.0,
@@ -571,10 +547,10 @@ pub(super) fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         hi: 1.2,
         interface: 0.5,
         window: (0.1, 1.0),
-        kernel: "M4",
+        kernel: KernelKind::M4,
         width_cells: 7.0,
         accel: 0.3,
-        lattice: "cubic",
+        lattice: RiemannLattice::Cubic,
         perturbation: 0.0,
         // With the scene default alpha_u = 1 the conductivity keeps moving heat across the
         // contact (its signal speed sqrt(|dP| / rho) sees the contact's pressure blip), which
@@ -583,7 +559,7 @@ pub(super) fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         // At 0.1 (Phantom's value, the 3D problem's) the lag converges: 2.8e-3, 1.0e-3, 1.9e-4
         // at 1000, 2000, 4000, and L1(n) at 4000 is 0.020 instead of 0.057.
         alpha_u: Some(0.1),
-        reconstruction: "none",
+        reconstruction: ReconstructionKind::None,
         boundary_supports: 0.0,
     };
     // The shell behind the shock is resolved only from about 2000 particles on (the peak
@@ -604,7 +580,7 @@ pub(super) fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
         sol.p_star,
         sol.v_star,
         sol.vt_left_star,
-        sol.rho_right_star,
+        sol.n_right_star,
         riemann_table(&runs, true),
         o[0],
         o[1],
@@ -634,7 +610,7 @@ pub(super) fn tangential_1d(ctx: &Ctx) -> Result<Section, String> {
     let w_l = 1.0 / (1.0 - c.left[2] * c.left[2] - c.left[3] * c.left[3]).sqrt();
     let w_ls = 1.0 / (1.0 - sol.v_star * sol.v_star - sol.vt_left_star * sol.vt_left_star).sqrt();
     let a_l = (c.interface - c.lo) / fine.count_left as f64;
-    let spacing = a_l * (w_l * c.left[0]) / (w_ls * sol.rho_left_star);
+    let spacing = a_l * (w_l * c.left[0]) / (w_ls * sol.n_left_star);
     let _ = writeln!(
         sec.body,
         "Contact at t = {}: {x_contact:.5} from particle identity (exact {exact_contact:.5}); \
@@ -687,7 +663,7 @@ pub(crate) fn riemann_l1(
         return Err("the exact solution is for Minkowski only".into());
     }
     let st = |f: grsph_io::scene::FluidState| State {
-        rho: f.n,
+        n: f.n,
         p: f.p,
         v: f.v[0],
         vt: f.v[1],
@@ -704,7 +680,7 @@ pub(crate) fn riemann_l1(
     let (lo, hi) = window.unwrap_or((interface - 0.4, interface + 0.4));
     let ex = |a: usize| sol.sample((s.x[a][0] - interface) / t);
     let keep = |a: usize| s.x[a][0] >= lo && s.x[a][0] <= hi;
-    let l1n = l1(&s, &keep, &|a| s.n[a], &|a| ex(a).rho);
+    let l1n = l1(&s, &keep, &|a| s.n[a], &|a| ex(a).n);
     let l1v = l1(&s, &keep, &|a| s.v[a][0], &|a| ex(a).v);
     let l1p = l1(&s, &keep, &|a| s.p[a], &|a| ex(a).p);
     let x_contact = interface + sol.v_star * t;
@@ -721,6 +697,6 @@ pub(crate) fn riemann_l1(
          L1(P) = {l1p:.4}, shell peak n = {shell_peak:.3} (exact {:.3})",
         path.display(),
         s.len(),
-        sol.rho_right_star
+        sol.n_right_star
     ))
 }

@@ -45,7 +45,7 @@ fn mm1_multi_d(ctx: &Ctx, dim: usize) -> Result<Section, String> {
          (`reconstruction = \"van_leer\"`, kernel-gradient slopes). \
          L1 over x in [0.1, 0.9] (|x - x0| < 0.4), volume-weighted. Exact shell density {:.4}.\n\n{}\nOrders (per \
          linear resolution along x): n {:.2}, v {:.2}, P {:.2}.\n",
-        sol.rho_right_star,
+        sol.n_right_star,
         riemann_table(&runs, false),
         o[0],
         o[1],

@@ -13,42 +13,38 @@ struct WallRun {
     unphysical: f64,
 }
 
-fn wall_scene(w: f64, per_side: usize) -> String {
+fn wall_scene(w: f64, per_side: usize) -> Scene {
     let v = (1.0 - 1.0 / (w * w)).sqrt();
-    format!(
-        r#"name = "wall_{w:e}_{per_side}"
-dimension = 1
-end_time = 0.5
-
-[spacetime]
-kind = "minkowski"
-
-[domain]
-lo = [-1.0]
-hi = [1.0]
-
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-
-[particles]
-kind = "riemann"
-interface = 0.0
-count_left = {per_side}
-left = {{ n = 1.0, p = 1e-6, v = [{v}, 0.0, 0.0] }}
-right = {{ n = 1.0, p = 1e-6, v = [{mv}, 0.0, 0.0] }}
-
-[integrator]
-kind = "ssp_rk3"
-courant = 0.3
-max_dt = 0.01
-
-[output]
-every = 0.5
-"#,
-        v = f(v),
-        mv = f(-v),
-    )
+    let stream = |v: f64| FluidState {
+        n: 1.0,
+        p: 1e-6,
+        v: [v, 0.0, 0.0],
+    };
+    let particles = ParticlesSpec::Riemann {
+        interface: 0.0,
+        count_left: per_side,
+        left: stream(v),
+        right: stream(-v),
+        lattice: RiemannLattice::Cubic,
+        perturbation: 0.0,
+        boundary_supports: 0.0,
+    };
+    let mut s = base_scene(
+        &format!("wall_{w:e}_{per_side}"),
+        1,
+        0.5,
+        SpacetimeSpec::Minkowski,
+        EosSpec::IdealGas { gamma: GAMMA },
+        particles,
+    );
+    s.domain = DomainSpec {
+        lo: vec![-1.0],
+        hi: vec![1.0],
+        periodic: Vec::new(),
+    };
+    s.integrator.max_dt = 0.01;
+    s.output.every = 0.5;
+    s
 }
 
 fn wall_run(ctx: &Ctx, w: f64, per_side: usize) -> Result<WallRun, String> {
@@ -59,7 +55,7 @@ fn wall_run(ctx: &Ctx, w: f64, per_side: usize) -> Result<WallRun, String> {
     )?;
     let s = &out.last;
     let t = s.time;
-    let ex = grsph_exact::wall::WallShock::new(GAMMA, w, 1.0).map_err(|e| e.to_string())?;
+    let ex = grsph_exact::wall::WallShock::standard(w).map_err(|e| e.to_string())?;
     // Shock position on each side: the first particle outward from x = 0 whose density is below
     // the mean of the two states.
     let mid = 0.5 * (ex.n1 + ex.n2);
@@ -94,7 +90,7 @@ fn wall_run(ctx: &Ctx, w: f64, per_side: usize) -> Result<WallRun, String> {
         });
     // Inside |x| < 0.4 the streams are still present at t = 0.5 (their tails reach |x| = 0.5).
     let l1n = l1(s, &|a| s.x[a][0].abs() < 0.4, &|a| s.n[a], &|a| {
-        ex.sample(s.x[a][0].abs(), t).0
+        ex.sample(s.x[a][0].abs(), t).n
     });
     Ok(WallRun {
         w,
@@ -141,7 +137,7 @@ pub(super) fn wall_shocks(ctx: &Ctx) -> Result<Section, String> {
     );
     let _ = writeln!(sec.body, "|---|---|---|---|---|---|---|---|");
     for r in &runs {
-        let ex = grsph_exact::wall::WallShock::new(GAMMA, r.w, 1.0).map_err(|e| e.to_string())?;
+        let ex = grsph_exact::wall::WallShock::standard(r.w).map_err(|e| e.to_string())?;
         let _ = writeln!(
             sec.body,
             "| {:e} | {} | {} | {:.4} | {:.2e} | {:.4} | {:.4} | {:.1} |",
@@ -161,7 +157,7 @@ pub(super) fn wall_shocks(ctx: &Ctx) -> Result<Section, String> {
             .filter(|r| r.w.to_bits() == w.to_bits())
             .collect();
         let fine = set.last().ok_or("no runs")?;
-        let ex = grsph_exact::wall::WallShock::new(GAMMA, w, 1.0).map_err(|e| e.to_string())?;
+        let ex = grsph_exact::wall::WallShock::standard(w).map_err(|e| e.to_string())?;
         sec.checks.push(Check::new(
             &format!("W = {w:e}: |plateau n/n2 - 1|"),
             (fine.plateau - 1.0).abs(),
@@ -200,7 +196,7 @@ pub(super) fn wall_shocks(ctx: &Ctx) -> Result<Section, String> {
     let mut dens = Vec::new();
     let mut pres = Vec::new();
     for r in runs.iter().filter(|r| r.per_side == 300) {
-        let ex = grsph_exact::wall::WallShock::new(GAMMA, r.w, 1.0).map_err(|e| e.to_string())?;
+        let ex = grsph_exact::wall::WallShock::standard(r.w).map_err(|e| e.to_string())?;
         let s = &r.out.last;
         let xs = ex.shock_speed * s.time;
         let mut pts: Vec<(f64, f64, f64)> = (0..s.len())
