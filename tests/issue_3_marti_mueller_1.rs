@@ -181,7 +181,7 @@ fn run(integrator: Integrator, t_end: f64) -> [f64; 4] {
         let x = st.x[0][a];
         if (0.1..=1.0).contains(&x) {
             let ex = exact.sample((x - 0.5) / t_end);
-            l1n += (d.n[a] - ex.rho).abs();
+            l1n += (d.n[a] - ex.n).abs();
             l1v += (d.v_up[0][a] - ex.v).abs();
             l1p += (d.p[a] - ex.p).abs();
             count += 1.0;

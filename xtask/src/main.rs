@@ -1,7 +1,8 @@
 //! Project automation, run as `cargo xtask <command>` (alias in `.cargo/config.toml`).
 //!
 //! - `ci`: what CI runs: `cargo fmt --check`, `cargo clippy --workspace --all-targets -D warnings`,
-//!   `deny`, then `test`.
+//!   `deny`, `cargo package` of the published crates (verified: each builds from its package),
+//!   then `test`, `validate --quick` and `accuracy --quick`.
 //! - `test`: the whole test suite: unit, integration and property tests of every crate, benches
 //!   compiled and run once in test mode, and doc tests. Installs the Python h5py and yt packages
 //!   first if they are missing (the snapshot tests open snapshots with them).
@@ -32,6 +33,7 @@ fn main() -> ExitCode {
         Some("ci") => [fmt_check(), clippy()]
             .into_iter()
             .chain(deny())
+            .chain([package()])
             .chain(tests())
             .chain([validate(true), accuracy(true)])
             .collect(),
@@ -121,6 +123,22 @@ fn clippy() -> Step {
         "--",
         "-D",
         "warnings",
+    ])
+}
+
+/// `cargo package` of every published crate (the seven libraries and `grsph`), each verified
+/// by building it from its packaged files alone against the others' packages: a file a crate
+/// needs but does not ship, or a manifest that crates.io would refuse, fails here.
+fn package() -> Step {
+    cargo(&[
+        "package",
+        "--workspace",
+        "--exclude",
+        "grsph-validate",
+        "--exclude",
+        "xtask",
+        "--locked",
+        "--allow-dirty",
     ])
 }
 
