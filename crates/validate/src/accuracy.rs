@@ -70,57 +70,45 @@ const BASE: Config = cfg(
     0.3,
     true,
 );
-const M6: Config = cfg("M6", KernelKind::M6, IntegratorKind::SspRk3, 0.3, true);
-const C2: Config = cfg(
-    "Wendland C2",
-    KernelKind::WendlandC2,
-    IntegratorKind::SspRk3,
-    0.3,
-    true,
-);
-const C4: Config = cfg(
-    "Wendland C4",
-    KernelKind::WendlandC4,
-    IntegratorKind::SspRk3,
-    0.3,
-    true,
-);
-const C6: Config = cfg(
-    "Wendland C6",
-    KernelKind::WendlandC6,
-    IntegratorKind::SspRk3,
-    0.3,
-    true,
-);
-const RK2: Config = cfg("SSP-RK2", KernelKind::M4, IntegratorKind::SspRk2, 0.3, true);
-const LEAPFROG: Config = cfg(
-    "leapfrog",
-    KernelKind::M4,
-    IntegratorKind::Leapfrog,
-    0.3,
-    true,
-);
-const COURANT_LOW: Config = cfg(
-    "Courant 0.15",
-    KernelKind::M4,
-    IntegratorKind::SspRk3,
-    0.15,
-    true,
-);
-const COURANT_HIGH: Config = cfg(
-    "Courant 0.6",
-    KernelKind::M4,
-    IntegratorKind::SspRk3,
-    0.6,
-    true,
-);
-const CONSTANT_ALPHA: Config = cfg(
-    "constant alpha = 1",
-    KernelKind::M4,
-    IntegratorKind::SspRk3,
-    0.3,
-    false,
-);
+
+/// The baseline with another kernel.
+const fn kernel(label: &'static str, kind: KernelKind) -> Config {
+    let mut c = BASE;
+    c.label = label;
+    c.knobs.kernel = kind;
+    c
+}
+
+/// The baseline with another integrator.
+const fn integrator(label: &'static str, kind: IntegratorKind) -> Config {
+    let mut c = BASE;
+    c.label = label;
+    c.knobs.integrator = kind;
+    c
+}
+
+/// The baseline at another Courant number.
+const fn courant(label: &'static str, courant: f64) -> Config {
+    let mut c = BASE;
+    c.label = label;
+    c.knobs.courant = courant;
+    c
+}
+
+const M6: Config = kernel("M6", KernelKind::M6);
+const C2: Config = kernel("Wendland C2", KernelKind::WendlandC2);
+const C4: Config = kernel("Wendland C4", KernelKind::WendlandC4);
+const C6: Config = kernel("Wendland C6", KernelKind::WendlandC6);
+const RK2: Config = integrator("SSP-RK2", IntegratorKind::SspRk2);
+const LEAPFROG: Config = integrator("leapfrog", IntegratorKind::Leapfrog);
+const COURANT_LOW: Config = courant("Courant 0.15", 0.15);
+const COURANT_HIGH: Config = courant("Courant 0.6", 0.6);
+const CONSTANT_ALPHA: Config = {
+    let mut c = BASE;
+    c.label = "constant alpha = 1";
+    c.knobs.switch = false;
+    c
+};
 const VAN_LEER: Config = recon(
     "van Leer, kernel gradient",
     ReconstructionKind::VanLeer,
