@@ -74,7 +74,7 @@ impl Metric for AnyMetric {
     fn derivs(&self, x: &Event) -> MetricDerivs {
         forward!(self, m => m.derivs(x))
     }
-    fn radial_coordinate(&self, xyz: &[f64; 3]) -> f64 {
+    fn radial_coordinate(&self, xyz: &crate::Point) -> f64 {
         forward!(self, m => m.radial_coordinate(xyz))
     }
     fn horizon(&self) -> Option<Horizon> {
@@ -83,7 +83,7 @@ impl Metric for AnyMetric {
     fn check_event(&self, x: &Event) -> Result<(), DomainError> {
         forward!(self, m => m.check_event(x))
     }
-    fn is_inside_horizon(&self, xyz: &[f64; 3], factor: f64) -> bool {
+    fn is_inside_horizon(&self, xyz: &crate::Point, factor: f64) -> bool {
         forward!(self, m => m.is_inside_horizon(xyz, factor))
     }
     fn split(&self, x: &Event) -> Split3p1 {

@@ -234,7 +234,7 @@ impl Metric for KerrBoyerLindquist {
             derivs: self.derivs_of(x, &geo),
         }
     }
-    fn radial_coordinate(&self, xyz: &[f64; 3]) -> f64 {
+    fn radial_coordinate(&self, xyz: &crate::Point) -> f64 {
         Spheroidal::new(self.a, xyz[0], xyz[1], xyz[2]).r
     }
     fn horizon(&self) -> Option<Horizon> {

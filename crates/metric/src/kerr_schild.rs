@@ -199,7 +199,7 @@ impl Metric for KerrSchild {
             derivs: self.derivs_of(x, &s, &geo),
         }
     }
-    fn radial_coordinate(&self, xyz: &[f64; 3]) -> f64 {
+    fn radial_coordinate(&self, xyz: &crate::Point) -> f64 {
         Spheroidal::new(self.a, xyz[0], xyz[1], xyz[2]).r
     }
     fn horizon(&self) -> Option<Horizon> {

@@ -77,8 +77,12 @@ pub use kerr_schild::KerrSchild;
 pub use minkowski::Minkowski;
 pub use schwarzschild::SchwarzschildIsotropic;
 
-/// An event `[t, x, y, z]`.
+/// An event `[t, x, y, z]`: what every function of the metric at a time and place takes.
 pub type Event = [f64; 4];
+/// A spatial point `[x, y, z]`: what the time-independent functions take
+/// ([`Metric::radial_coordinate`], [`Metric::is_inside_horizon`]; the horizon exists only for
+/// the stationary spacetimes, so neither depends on t), and the particle positions of grsph.
+pub type Point = [f64; 3];
 /// A 4x4 matrix indexed `[mu][nu]`.
 pub type Mat4 = [[f64; 4]; 4];
 /// A 3x3 matrix indexed `[i][j]` over spatial indices (0 = x, 1 = y, 2 = z).
@@ -178,7 +182,7 @@ pub trait Metric: Copy + Send + Sync + core::fmt::Debug {
 
     /// The metric's natural radial coordinate of a spatial point (Boyer-Lindquist r for both
     /// Kerr forms, isotropic radius for isotropic Schwarzschild, Euclidean radius otherwise).
-    fn radial_coordinate(&self, xyz: &[f64; 3]) -> f64 {
+    fn radial_coordinate(&self, xyz: &Point) -> f64 {
         (xyz[0] * xyz[0] + xyz[1] * xyz[1] + xyz[2] * xyz[2]).sqrt()
     }
 
@@ -196,7 +200,7 @@ pub trait Metric: Copy + Send + Sync + core::fmt::Debug {
 
     /// True if the spatial point lies inside `factor` times the horizon radius (factor 1: inside
     /// the horizon itself). Always false for a spacetime without a horizon. Used for excision.
-    fn is_inside_horizon(&self, xyz: &[f64; 3], factor: f64) -> bool {
+    fn is_inside_horizon(&self, xyz: &Point, factor: f64) -> bool {
         match self.horizon() {
             Some(h) => self.radial_coordinate(xyz) < factor * h.radius,
             None => false,
