@@ -100,6 +100,8 @@ const C2: Config = kernel("Wendland C2", KernelKind::WendlandC2);
 const C4: Config = kernel("Wendland C4", KernelKind::WendlandC4);
 const C6: Config = kernel("Wendland C6", KernelKind::WendlandC6);
 const RK2: Config = integrator("SSP-RK2", IntegratorKind::SspRk2);
+/// The baseline under the integrator's name (the orbit problem compares integrators).
+const RK3: Config = integrator("SSP-RK3", IntegratorKind::SspRk3);
 const LEAPFROG: Config = integrator("leapfrog", IntegratorKind::Leapfrog);
 const COURANT_LOW: Config = courant("Courant 0.15", 0.15);
 const COURANT_HIGH: Config = courant("Courant 0.6", 0.6);
@@ -366,19 +368,7 @@ fn problems(quick: bool) -> Result<Vec<Problem>, String> {
                 vec![BASE, M6],
                 vec![250.0, 500.0, 1000.0],
             ),
-            orbit_problem(
-                vec![
-                    cfg("SSP-RK3", KernelKind::M4, IntegratorKind::SspRk3, 0.3, true),
-                    cfg(
-                        "leapfrog",
-                        KernelKind::M4,
-                        IntegratorKind::Leapfrog,
-                        0.3,
-                        true,
-                    ),
-                ],
-                vec![100.0, 200.0, 400.0],
-            )?,
+            orbit_problem(vec![RK3, LEAPFROG], vec![100.0, 200.0, 400.0])?,
             wall_problem(vec![BASE], vec![8.0, 12.0]),
         ]);
     }
@@ -416,17 +406,7 @@ fn problems(quick: bool) -> Result<Vec<Problem>, String> {
             vec![50.0, 100.0, 200.0, 400.0],
         ),
         orbit_problem(
-            vec![
-                cfg("SSP-RK3", KernelKind::M4, IntegratorKind::SspRk3, 0.3, true),
-                cfg("SSP-RK2", KernelKind::M4, IntegratorKind::SspRk2, 0.3, true),
-                cfg(
-                    "leapfrog",
-                    KernelKind::M4,
-                    IntegratorKind::Leapfrog,
-                    0.3,
-                    true,
-                ),
-            ],
+            vec![RK3, RK2, LEAPFROG],
             vec![100.0, 200.0, 400.0, 800.0, 1600.0],
         )?,
         riemann_problem(
