@@ -11,7 +11,8 @@ use rayon::prelude::*;
 /// (dx/dt, dS/dt, de/dt) of one particle.
 type Rates = ([f64; 3], [f64; 3], f64);
 
-/// The Lorentz factor W = sqrt(1 + gamma^ij S_i S_j) of a dust particle (S_i = U_i, the
+/// The Lorentz factor W = sqrt(1 + gamma^ij S_i S_j) (docs/equations.md, section 3.8) of a
+/// dust particle (S_i = U_i, the
 /// covariant spatial 4-velocity) and S^i = gamma^ij S_j: the one place both are computed (the
 /// right-hand side, the run's initial energy and its diagnostics all call this).
 #[inline]
