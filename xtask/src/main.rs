@@ -1,7 +1,8 @@
 //! Project automation, run as `cargo xtask <command>` (alias in `.cargo/config.toml`).
 //!
 //! - `ci`: what CI runs: `cargo fmt --check`, `cargo clippy --workspace --all-targets -D warnings`,
-//!   `deny`, `cargo package` of the published crates (verified: each builds from its package),
+//!   `deny`, `cargo package` of the published crates (the libraries verified: each builds from its
+//!   package; the `grsph` binary package checked without a rebuild),
 //!   then `test`, `validate --quick` and `accuracy --quick`.
 //! - `test`: the whole test suite: unit, integration and property tests of every crate, benches
 //!   compiled and run once in test mode, and doc tests. Installs the Python h5py and yt packages
@@ -33,7 +34,7 @@ fn main() -> ExitCode {
         Some("ci") => [fmt_check(), clippy()]
             .into_iter()
             .chain(deny())
-            .chain([package()])
+            .chain(package())
             .chain(tests())
             .chain([validate(true), accuracy(true)])
             .collect(),
@@ -126,20 +127,29 @@ fn clippy() -> Step {
     ])
 }
 
-/// `cargo package` of every published crate (the seven libraries and `grsph`), each verified
-/// by building it from its packaged files alone against the others' packages: a file a crate
-/// needs but does not ship, or a manifest that crates.io would refuse, fails here.
-fn package() -> Step {
-    cargo(&[
+/// `cargo package` of every published crate. The seven libraries are verified: each is built
+/// from its packaged files alone against the others' packages, so a file a crate needs but does
+/// not ship, or a manifest that crates.io would refuse, fails here. The `grsph` binary package
+/// is packaged with the libraries (it resolves against their packages, not crates.io) but
+/// without the verification build (its file list and manifest are still checked): verifying it
+/// rebuilds plotters and the whole dispatch from scratch, about five of CI's thirty minutes,
+/// for sources the test step compiles anyway.
+fn package() -> Vec<Step> {
+    let mut libs = vec!["package", "--workspace", "--locked", "--allow-dirty"];
+    for excluded in ["grsph-validate", "xtask", "grsph"] {
+        libs.extend(["--exclude", excluded]);
+    }
+    let mut all = vec![
         "package",
         "--workspace",
-        "--exclude",
-        "grsph-validate",
-        "--exclude",
-        "xtask",
+        "--no-verify",
         "--locked",
         "--allow-dirty",
-    ])
+    ];
+    for excluded in ["grsph-validate", "xtask"] {
+        all.extend(["--exclude", excluded]);
+    }
+    vec![cargo(&libs), cargo(&all)]
 }
 
 fn tests() -> Vec<Step> {
