@@ -1,6 +1,6 @@
-//! Michel accretion's open boundaries (issue 5): accreted particles are removed, the outer zone
-//! is held on the exact solution, new shells get fresh ids, and bad Michel scenes are rejected
-//! naming the key.
+//! Michel accretion's open boundaries (issue 5; shells spaced by continuity since issue 13):
+//! accreted particles are removed, the outermost shells are held on the exact solution, new
+//! shells get fresh ids, and bad Michel scenes are rejected naming the key.
 
 use grsph::exact::michel::Michel;
 use grsph::io::{Scene, Snapshot};
@@ -34,7 +34,7 @@ every = {t_end}
     )
 }
 
-const RADII: &str = "accretion_radius = 2.1\nboundary_radius = 12.0\nouter_radius = 16.0";
+const RADII: &str = "accretion_radius = 2.1\nouter_radius = 16.0";
 
 #[test]
 fn bad_michel_scenes_are_rejected_naming_the_key() {
@@ -43,22 +43,26 @@ fn bad_michel_scenes_are_rejected_naming_the_key() {
             .unwrap_err()
             .to_string()
     };
-    let e = err("0.5", RADII);
-    assert!(e.contains("spacetime.spin") && e.contains("0.5"), "{e}");
-    let e = err(
-        "0.0",
-        "accretion_radius = 1.5\nboundary_radius = 12.0\nouter_radius = 16.0",
+    // A spinning hole is accepted (the shells then carry the Schwarzschild solution at the
+    // outer radius; issue 13's third case); a flat spacetime is not.
+    assert!(Scene::from_toml(&scene("0.5", RADII, 1000, 1.0), "m.toml").is_ok());
+    let flat = scene("0.0", RADII, 1000, 1.0).replace(
+        "kind = \"kerr_schild\"\nmass = 1.0\nspin = 0.0",
+        "kind = \"minkowski\"",
     );
+    let e = Scene::from_toml(&flat, "m.toml").unwrap_err().to_string();
+    assert!(
+        e.contains("spacetime.kind") && e.contains("minkowski"),
+        "{e}"
+    );
+    let e = err("0.0", "accretion_radius = 1.5\nouter_radius = 16.0");
     assert!(
         e.contains("particles.accretion_radius") && e.contains("1.5"),
         "{e}"
     );
-    let e = err(
-        "0.0",
-        "accretion_radius = 2.1\nboundary_radius = 20.0\nouter_radius = 16.0",
-    );
+    let e = err("0.0", "accretion_radius = 2.1\nouter_radius = 2.0");
     assert!(
-        e.contains("particles.boundary_radius") && e.contains("20"),
+        e.contains("particles.outer_radius") && e.contains('2'),
         "{e}"
     );
 }
@@ -98,13 +102,18 @@ fn michel_boundaries_remove_hold_and_inject() {
     all.sort_unstable();
     all.dedup();
     assert_eq!(all.len(), last.len(), "ids are unique");
-    // The held zone: S and e are set from the exact solution, and for an ideal gas they fix
-    // u and the velocity whatever N is, so u^r there is exact to con2prim's tolerance.
+    // The held shells: S and e are set from the exact solution, and for an ideal gas they fix
+    // u and the velocity whatever N is, so u^r there is exact to con2prim's tolerance. The
+    // outermost 1% of the particles lie in the newest shell (a shell holds more than 1%), and
+    // at least the newest three shells are held.
     let sol = Michel::new(1.0, 5.0 / 3.0, 8.0, 1.0).unwrap();
+    let mut radii: Vec<f64> = (0..last.len()).map(|a| r(&last, a)).collect();
+    radii.sort_by(f64::total_cmp);
+    let outer = radii[radii.len() - radii.len() / 100];
     let mut held = 0;
     for a in 0..last.len() {
         let ra = r(&last, a);
-        if ra > 12.0 {
+        if ra >= outer {
             held += 1;
             let ur = last.theta[a] * (0..3).map(|k| last.v[a][k] * last.x[a][k]).sum::<f64>() / ra;
             let ex = sol.at(ra).u_r;
@@ -129,12 +138,12 @@ fn michel_boundaries_remove_hold_and_inject() {
     }
     let (l1n, l1u) = (dn / sn, du / su);
     eprintln!("Michel free flow at t = 20 M, 3-11 M: relative L1 n {l1n:.4}, u^r {l1u:.4}");
-    // Today's figures (3000 particles; the accretion issue is to bring them below 1% at
-    // higher resolution): a guard 10% above them.
+    // Today's figures (3000 particles, M4, the default spacing ratio; 0.161 and 0.062 before
+    // the shells were spaced by continuity): a guard 10% above them.
     assert!(l1n <= 1.1 * L1_N_TODAY, "relative L1(n) {l1n:.4}");
     assert!(l1u <= 1.1 * L1_U_TODAY, "relative L1(u^r) {l1u:.4}");
 }
 
 /// The free-flow errors of `michel_boundaries_remove_hold_and_inject` today.
-const L1_N_TODAY: f64 = 0.1609;
-const L1_U_TODAY: f64 = 0.0623;
+const L1_N_TODAY: f64 = 0.0125;
+const L1_U_TODAY: f64 = 0.0064;

@@ -48,6 +48,8 @@ pub(super) fn geodesic_start<M: Metric>(
         nu: vec![1.0; n],
         ids: (0..n as u64).collect(),
         held: Vec::new(),
+        budget: None,
+        original: None,
         guesses: None,
     })
 }

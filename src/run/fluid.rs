@@ -14,6 +14,10 @@ pub(super) struct Start {
     /// Held (boundary) particles, or empty.
     pub(super) held: Vec<bool>,
     pub(super) guesses: Option<(Vec<f64>, Vec<f64>)>,
+    /// The open boundaries' running account (restarts of runs with open boundaries).
+    pub(super) budget: Option<grsph_io::BoundaryBudget>,
+    /// The scene the snapshot was written by (restarts), to rebuild its boundaries.
+    pub(super) original: Option<Scene>,
 }
 
 impl Start {
@@ -29,6 +33,8 @@ impl Start {
             ids: (0..n as u64).collect(),
             held: seeds.iter().map(|s| s.held).collect(),
             guesses: None,
+            budget: None,
+            original: None,
         }
     }
 }
@@ -58,6 +64,10 @@ pub(super) fn from_snapshot(scene: &Scene, path: &str) -> Result<Start, RunError
         ids: snap.id,
         held: snap.held,
         guesses: Some(guesses),
+        budget: snap.budget,
+        original: Scene::from_toml(&snap.scene, path)
+            .ok()
+            .map(grsph_io::ValidScene::into_scene),
     })
 }
 
@@ -72,38 +82,63 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
     let dom = domain::<D>(scene);
     let passes = fluid_passes::<M, Dm>(scene);
     let mut inflow = None;
+    let michel = |spec: &crate::michel::MichelSpec, of: &Scene| {
+        let SpacetimeSpec::KerrSchild { mass, .. } = of.spacetime else {
+            unreachable!("validated: a radial inflow needs Kerr-Schild")
+        };
+        crate::michel::MichelInflow::new(
+            &metric,
+            spec.inflow(&of.eos, mass)?,
+            spec,
+            params.eta,
+            crate::setup::kernel_support(of.kernel.kind),
+            of.effects.alpha_max,
+            of.seed,
+            of.start_time(),
+        )
+    };
     let (start, spacing, seeds) = match &scene.particles {
-        ParticlesSpec::FromSnapshot { path } => (from_snapshot(scene, path)?, None, None),
-        &ParticlesSpec::Michel {
-            sonic_radius,
-            sonic_density,
-            accretion_radius,
-            inner_boundary_radius,
-            boundary_radius,
-            outer_radius,
-            count,
-        } => {
-            let EosSpec::IdealGas { gamma } = scene.eos else {
-                unreachable!("validated: Michel accretion needs an ideal gas")
-            };
-            let (b, seeds, spacing) = crate::michel::MichelInflow::new(
-                &metric,
-                gamma,
-                (
-                    sonic_radius,
-                    sonic_density,
-                    accretion_radius,
-                    inner_boundary_radius.unwrap_or(accretion_radius),
-                    boundary_radius,
-                    outer_radius,
-                    count,
-                ),
-                params.eta,
-                scene.effects.alpha_max,
-                scene.seed,
-            )?;
+        ParticlesSpec::FromSnapshot { path } => {
+            let start = from_snapshot(scene, path)?;
+            // A Michel run continues with its boundaries, rebuilt from the scene it was
+            // started with and the checkpoint's ids and account.
+            if let Some(original) = &start.original
+                && let Some(spec) = crate::michel::MichelSpec::of(original)
+            {
+                let (mut b, _, _) = michel(&spec, original)?;
+                b.resume(
+                    &start.ids,
+                    start.nu.first().copied().unwrap_or(0.0),
+                    start.budget,
+                );
+                inflow = Some(b);
+            }
+            (start, None, None)
+        }
+        ParticlesSpec::Michel { .. } | ParticlesSpec::GeodesicInflow { .. } => {
+            let spec = crate::michel::MichelSpec::of(scene)
+                .unwrap_or_else(|| unreachable!("matched: a radial inflow"));
+            let (b, seeds, spacing) = michel(&spec, scene)?;
+            let (per_shell, dt_s, held) = b.layout();
+            if opts.progress {
+                eprintln!(
+                    "grsph: Michel inflow: {} particles in shells of {per_shell}, one shell \
+                     every {dt_s:.4} M, the outermost {held} held on the exact solution",
+                    seeds.len()
+                );
+            }
+            if let Some(ratio) = b.pressure_ratio(spec.outer_radius) {
+                eprintln!(
+                    "grsph: geodesic inflow: the neglected pressure has c_s^2 / (u^r)^2 up to \
+                     {ratio:.2e} on the particles"
+                );
+            }
             inflow = Some(b);
-            (Start::from_seeds(0.0, &seeds), Some(spacing), Some(seeds))
+            (
+                Start::from_seeds(scene.start_time(), &seeds),
+                Some(spacing),
+                Some(seeds),
+            )
         }
         _ => {
             let t0 = scene.start_time();
@@ -207,6 +242,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
 
     fn held(&self) -> &[bool] {
         self.sys.held()
+    }
+
+    fn budget(&self) -> Option<grsph_io::BoundaryBudget> {
+        self.inflow
+            .as_ref()
+            .map(crate::michel::MichelInflow::budget)
     }
 
     fn boundary(

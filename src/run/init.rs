@@ -190,6 +190,7 @@ pub(super) fn fluid_snapshot<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel,
         theta: d.theta.clone(),
         alpha_av: st.alpha_av.clone(),
         held: sys.held().to_vec(),
+        budget: None,
         kernel_support: K::SUPPORT,
         ..Snapshot::default()
     }

@@ -36,6 +36,11 @@ pub(super) trait Simulation {
     fn stats(&self, t: f64, st: &State) -> (f64, f64, u64);
     /// Which particles are held (boundary layers, left out of the totals); empty if none.
     fn held(&self) -> &[bool];
+    /// The running account of open boundaries (injection, accretion, held zones), or None
+    /// for a run without them.
+    fn budget(&self) -> Option<grsph_io::BoundaryBudget> {
+        None
+    }
     /// Boundaries that add, remove or reorder particles, between steps (`step_no` is the
     /// number of the step about to start); true if the particle count changed.
     fn boundary(
@@ -159,6 +164,7 @@ pub(super) fn time_loop(
         if let (Some(mut cp), Some((h_guess, p_guess))) = (snap, saved_guesses) {
             cp.h_guess = Some(h_guess);
             cp.p_guess = Some(p_guess);
+            cp.budget = sim.budget();
             cp.write(&checkpoint)
                 .map_err(|e| RunError::Output(e.to_string()))?;
             interrupted = !done;
@@ -174,6 +180,7 @@ pub(super) fn time_loop(
             wall.elapsed().as_secs_f64(),
         );
         (row.w_min, row.w_max, row.con2prim_iterations) = sim.stats(t, st);
+        row.boundary = sim.budget().unwrap_or_default();
         // The step is repeated from this state if it fails (the integrators' stages may have
         // overwritten `st`).
         backup.clone_from(st);

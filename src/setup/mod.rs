@@ -109,7 +109,8 @@ pub(crate) fn generate(
         ParticlesSpec::ShearLayers { .. } => shear::seeds(&mut g)?,
         ParticlesSpec::Geodesics { .. }
         | ParticlesSpec::FromSnapshot { .. }
-        | ParticlesSpec::Michel { .. } => return Err(not_this(scene, "fluid-lattice")),
+        | ParticlesSpec::Michel { .. }
+        | ParticlesSpec::GeodesicInflow { .. } => return Err(not_this(scene, "fluid-lattice")),
     };
     if seeds.is_empty() {
         return Err(RunError::Setup(

@@ -153,3 +153,107 @@ impl Michel {
         }
     }
 }
+
+/// Cold radial inflow: gas falling freely from rest at infinity along radial geodesics of a
+/// Schwarzschild hole (marginally bound, E = -u_t = 1), with u^r = -sqrt(2M/r) from the
+/// normalisation -(1 - 2M/r)(u^t)^2 + (u^r)^2 / (1 - 2M/r) = -1 and u_t = -1, and the density
+/// from the baryon flux n u^r r^2 = const: n = n_ref (r_ref / r)^(3/2). It holds in
+/// Schwarzschild and in Kerr-Schild coordinates with a = 0 (they share r, n and u^r). It is the
+/// pressureless limit of [`Michel`]'s flow; [`FreeFall::at`] adds the pressure of a polytrope
+/// P = K n^Gamma on that density, which the flow neglects: the exact solution of a fluid only
+/// while the pressure's acceleration is negligible against gravity, which
+/// [`FreeFall::pressure_ratio`] measures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeFall {
+    /// Black-hole mass.
+    pub m: f64,
+    /// Rest density at `r_ref`.
+    pub n_ref: f64,
+    /// The radius where the density is `n_ref`.
+    pub r_ref: f64,
+    /// Polytropic constant of the (negligible) pressure.
+    pub k: f64,
+    /// Adiabatic exponent of the (negligible) pressure.
+    pub gamma: f64,
+}
+
+impl FreeFall {
+    /// The inflow with density `n_ref` > 0 at `r_ref` > 2M, for `m` > 0, `k` >= 0 and
+    /// 1 < `gamma` <= 2; an error names the argument out of range.
+    ///
+    /// ```
+    /// use grsph_exact::michel::FreeFall;
+    /// let f = FreeFall::new(1.0, 2.0, 10.0, 1e-12, 5.0 / 3.0).unwrap();
+    /// let s = f.at(10.0);
+    /// assert!((s.n - 2.0).abs() < 1e-15 && (s.u_r + 0.2f64.sqrt()).abs() < 1e-15);
+    /// // A marginally bound geodesic: (u^r)^2 = 2M/r.
+    /// assert!((f.at(3.0).u_r.powi(2) - 2.0 / 3.0).abs() < 1e-15);
+    /// assert!(FreeFall::new(1.0, 2.0, 1.5, 0.0, 5.0 / 3.0).is_err());
+    /// ```
+    pub fn new(
+        m: f64,
+        n_ref: f64,
+        r_ref: f64,
+        k: f64,
+        gamma: f64,
+    ) -> Result<Self, crate::InputError> {
+        crate::require(
+            m > 0.0 && m.is_finite(),
+            "m",
+            m,
+            "must be positive and finite",
+        )?;
+        crate::require(
+            n_ref > 0.0 && n_ref.is_finite(),
+            "n_ref",
+            n_ref,
+            "must be positive and finite",
+        )?;
+        crate::require(
+            r_ref > 2.0 * m && r_ref.is_finite(),
+            "r_ref",
+            r_ref,
+            "must lie outside the horizon, r > 2M",
+        )?;
+        crate::require(
+            k >= 0.0 && k.is_finite(),
+            "k",
+            k,
+            "must be non-negative and finite",
+        )?;
+        crate::require(
+            gamma > 1.0 && gamma <= 2.0,
+            "gamma",
+            gamma,
+            "must lie in (1, 2]",
+        )?;
+        Ok(Self {
+            m,
+            n_ref,
+            r_ref,
+            k,
+            gamma,
+        })
+    }
+
+    /// The flow at radius r (> 2M).
+    pub fn at(&self, r: f64) -> MichelState {
+        let n = self.n_ref * (self.r_ref / r).powf(1.5);
+        let p = self.k * n.powf(self.gamma);
+        MichelState {
+            n,
+            u_r: -(2.0 * self.m / r).sqrt(),
+            p,
+            u: p / ((self.gamma - 1.0) * n),
+        }
+    }
+
+    /// The pressure's neglect at radius r: the sound speed squared over the infall speed
+    /// squared, c_s^2 / (u^r)^2 with c_s^2 = Gamma P / (n h), the ratio of the pressure's
+    /// acceleration to gravity's, up to a factor of order one.
+    pub fn pressure_ratio(&self, r: f64) -> f64 {
+        let s = self.at(r);
+        let h = 1.0 + s.u + s.p / s.n;
+        self.gamma * s.p / (s.n * h) / (s.u_r * s.u_r)
+    }
+}

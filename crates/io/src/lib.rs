@@ -39,6 +39,6 @@ mod diagnostics;
 pub mod scene;
 mod snapshot;
 
-pub use diagnostics::{Diagnostics, DiagnosticsRow, HEADER};
+pub use diagnostics::{BoundaryBudget, Diagnostics, DiagnosticsRow, HEADER, Ledger};
 pub use scene::{Scene, SceneError, ValidScene};
 pub use snapshot::{GADGET_UNITS, Snapshot, SnapshotError, UNITS};

@@ -9,6 +9,7 @@
 //! interrupted run bit for bit. Files are written to `<name>.tmp` and renamed, so a crash never
 //! leaves a half-written snapshot under the final name.
 
+use crate::BoundaryBudget;
 use hdf5_pure::{AttrValue, File, FileBuilder};
 use std::path::Path;
 
@@ -59,6 +60,11 @@ pub struct Snapshot {
     /// Held (boundary) particles, one flag per particle, or empty if none is held (dataset
     /// `held`, 1 for held, written only when some particle is held).
     pub held: Vec<bool>,
+    /// Checkpoint only: the open boundaries' running account (dataset `boundary_budget`,
+    /// nine values in [`BoundaryBudget::to_array`]'s order), so that a restarted run's
+    /// diagnostics continue the same totals. `None` in snapshots, and in checkpoints of runs
+    /// without open boundaries.
+    pub budget: Option<BoundaryBudget>,
     /// Checkpoint only: the h-iteration's starting guesses.
     pub h_guess: Option<Vec<f64>>,
     /// Checkpoint only: con2prim's starting pressures.
@@ -171,6 +177,11 @@ impl Snapshot {
             b.create_dataset("held")
                 .with_u64_data(&flags)
                 .with_shape(&[n]);
+        }
+        if let Some(budget) = &self.budget {
+            b.create_dataset("boundary_budget")
+                .with_f64_data(&budget.to_array())
+                .with_shape(&[9]);
         }
         if let (Some(hg), Some(pg)) = (&self.h_guess, &self.p_guess) {
             b.create_dataset("h_guess")
@@ -355,6 +366,28 @@ impl Snapshot {
             }
         };
         let checkpoint = num("checkpoint")? != 0.0;
+        // Optional: only checkpoints of runs with open boundaries carry it.
+        let budget = match h5.dataset("boundary_budget") {
+            Err(_) => None,
+            Ok(ds) => {
+                let v = ds
+                    .read_f64()
+                    .map_err(|e| ferr("boundary_budget", format!("cannot read: {e}")))?;
+                let arr: [f64; 9] = v.as_slice().try_into().map_err(|_| {
+                    ferr(
+                        "boundary_budget",
+                        format!("has {} values, expected 9", v.len()),
+                    )
+                })?;
+                if let Some(i) = arr.iter().position(|x| !x.is_finite()) {
+                    return Err(ferr(
+                        "boundary_budget",
+                        format!("value {} at index {i} is not finite", arr[i]),
+                    ));
+                }
+                Some(BoundaryBudget::from_array(&arr))
+            }
+        };
         // Written since the GADGET layout was added; 0 (unknown) for older snapshots.
         let kernel_support = match attrs.get("kernel_support") {
             None => 0.0,
@@ -382,6 +415,7 @@ impl Snapshot {
             theta: read_f64("theta", n)?,
             alpha_av: read_f64("alpha_av", n)?,
             held,
+            budget,
             h_guess: if checkpoint {
                 Some(read_f64("h_guess", n)?)
             } else {

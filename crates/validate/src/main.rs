@@ -5,7 +5,7 @@
 //! plots; the full suite writes `docs/validation.md` and `docs/validation/*.png`, `--quick`
 //! writes `target/validate/quick/`. Exits non-zero when a threshold fails. `--reuse` reads back
 //! runs whose folder already holds a complete run of the same scene text (to regenerate the
-//! report after changing the analysis); `--only NAME` runs one problem into the quick folder.
+//! report after changing the analysis); `--only NAME[,NAME...]` runs the named problems into the quick folder.
 
 mod accuracy;
 mod plot;
@@ -137,7 +137,7 @@ fn main() -> ExitCode {
         }
         _ => {}
     }
-    // `--only NAME` runs one problem (for development; the report then holds only it).
+    // `--only NAME[,NAME...]` runs the named problems (the report then holds only them).
     let (mut quick, mut only) = (false, None);
     let mut it = args.iter();
     while let Some(a) = it.next() {
@@ -146,7 +146,7 @@ fn main() -> ExitCode {
             "--only" => only = it.next().cloned(),
             "--reuse" => scene::REUSE.store(true, std::sync::atomic::Ordering::Relaxed),
             _ => {
-                eprintln!("usage: grsph-validate [--quick] [--only PROBLEM] [--reuse]");
+                eprintln!("usage: grsph-validate [--quick] [--only PROBLEM[,PROBLEM...]] [--reuse]");
                 return ExitCode::from(2);
             }
         }
@@ -183,7 +183,7 @@ fn main() -> ExitCode {
         run: problem,
     } in problems::all()
     {
-        if (quick && !in_quick) || only.as_deref().is_some_and(|o| o != name) {
+        if (quick && !in_quick) || only.as_deref().is_some_and(|o| !o.split(',').any(|k| k == name)) {
             continue;
         }
         eprintln!("validate: {name} ...");

@@ -15,6 +15,10 @@ pub const MAX_SNAPSHOTS: u64 = 100_000;
 /// Largest Euclidean norm of a dust particle's covariant U_i (see `Scene::validate`).
 pub const MAX_DUST_U: f64 = 1e8;
 
+/// The default radial over on-shell spacing of Michel shells at injection
+/// (`particles.spacing_ratio`).
+pub const MICHEL_SPACING_RATIO: f64 = 0.15;
+
 /// A whole scene.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -318,10 +322,14 @@ pub enum ParticlesSpec {
         orbits: Vec<OrbitSpec>,
     },
     /// Michel's (1972) steady accretion onto a Schwarzschild black hole (Kerr-Schild, spin 0,
-    /// ideal gas): equal-baryon-number particles on spherical shells between
-    /// `accretion_radius` and `outer_radius`, on the exact solution. During the run particles
-    /// inside `accretion_radius` are removed, those beyond `boundary_radius` are held on the
-    /// exact solution, and new shells are injected at `outer_radius` as the flow moves in.
+    /// ideal gas), with open boundaries. Particles of one baryon number on spherical shells
+    /// (Fibonacci spheres, each turned by its own seeded random rotation) of `N_s` particles
+    /// each, one shell launched from `outer_radius` every `dt_s = nu N_s / Mdot`, so that the
+    /// radial spacing is v dt_s (continuity; Liptai & Price 2019 build Phantom's test so).
+    /// At the start the domain is filled with the shells launched earlier, placed along the
+    /// exact solution's dr/dt. During the run particles inside `accretion_radius` are removed
+    /// and recorded, and the outermost `held_shells` shells are set to the exact solution
+    /// (positions, S_i and e) every step.
     Michel {
         /// Sonic radius r_c (> 6 M).
         sonic_radius: f64,
@@ -330,17 +338,52 @@ pub enum ParticlesSpec {
         /// Particles inside this radius are accreted (removed); > 2 M (the horizon).
         accretion_radius: f64,
         /// Particles between `accretion_radius` and this radius are held on the exact solution
-        /// (an inner boundary layer giving the free flow outside it a full kernel support;
-        /// the flow there is supersonic, so nothing propagates out of it physically). Default:
-        /// `accretion_radius` (no inner layer).
+        /// (S_i and e; an inner boundary layer giving the free flow outside it a full kernel
+        /// support; the flow there is supersonic, so nothing propagates out of it
+        /// physically). Default: `accretion_radius` (no inner layer).
         #[serde(default)]
         inner_boundary_radius: Option<f64>,
-        /// Particles beyond this radius are held on the exact solution.
-        boundary_radius: f64,
-        /// Outer edge of the particle set, where shells are injected.
+        /// Where shells are injected: the outer edge of the particle set.
+        outer_radius: f64,
+        /// Approximate number of particles at the start (sets nu, and with `spacing_ratio`
+        /// the particles per shell N_s).
+        count: usize,
+        /// Radial spacing of the shells over their on-shell spacing, at `outer_radius`. The
+        /// radial spacing then grows inwards like v(r) while the mean spacing grows like
+        /// (r^2 v)^(1/3), so a ratio below one at injection balances the stretching over the
+        /// radial range. Default: [`MICHEL_SPACING_RATIO`].
+        #[serde(default)]
+        spacing_ratio: Option<f64>,
+        /// How many of the outermost shells are held on the exact solution. Default: enough
+        /// to span one kernel support at `outer_radius`, and at least three.
+        #[serde(default)]
+        held_shells: Option<usize>,
+    },
+    /// Cold radial inflow onto a black hole (Kerr-Schild): gas falling freely from rest at
+    /// infinity (`grsph_exact::michel::FreeFall`: u^r = -sqrt(2M/r), n = `density`
+    /// (`reference_radius` / r)^(3/2)), with the shells, injection, held shells and accretion
+    /// of `michel`. Needs a polytrope whose pressure is negligible (the exact solution has
+    /// none; `grsph run` prints the largest c_s^2 / (u^r)^2 on the particles).
+    GeodesicInflow {
+        /// Rest density at `reference_radius`.
+        density: f64,
+        /// The radius where the rest density is `density` (> 2 M).
+        reference_radius: f64,
+        /// Particles inside this radius are accreted (removed); > 2 M.
+        accretion_radius: f64,
+        /// As for `michel`.
+        #[serde(default)]
+        inner_boundary_radius: Option<f64>,
+        /// Where shells are injected: the outer edge of the particle set.
         outer_radius: f64,
         /// Approximate number of particles at the start.
         count: usize,
+        /// As for `michel`.
+        #[serde(default)]
+        spacing_ratio: Option<f64>,
+        /// As for `michel`.
+        #[serde(default)]
+        held_shells: Option<usize>,
     },
     /// Continue from a snapshot or checkpoint.
     FromSnapshot {

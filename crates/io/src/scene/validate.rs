@@ -406,42 +406,22 @@ impl Scene {
                 sonic_density,
                 accretion_radius,
                 inner_boundary_radius,
-                boundary_radius,
                 outer_radius,
                 count,
+                spacing_ratio,
+                held_shells,
             } => {
-                if let Some(rb) = inner_boundary_radius
-                    && !(rb >= accretion_radius && rb < boundary_radius)
-                {
-                    errs.push(bad(
-                        "particles.inner_boundary_radius",
-                        rb.to_string(),
-                        "need accretion_radius <= inner_boundary_radius < boundary_radius",
-                    ));
-                }
-                // The radii are checked against the hole's mass; without Kerr-Schild there is
-                // none to check them against.
-                let mass = if let SpacetimeSpec::KerrSchild { mass, .. } = self.spacetime {
-                    mass
-                } else {
-                    errs.push(bad(
-                        "spacetime.kind",
-                        self.spacetime.name().into(),
-                        "Michel accretion needs kind = \"kerr_schild\" with spin = 0",
-                    ));
-                    f64::NAN
-                };
-                let spin = match self.spacetime {
-                    SpacetimeSpec::KerrSchild { spin, .. } => spin,
-                    _ => 0.0,
-                };
-                if spin != 0.0 {
-                    errs.push(bad(
-                        "spacetime.spin",
-                        spin.to_string(),
-                        "Michel accretion is the Schwarzschild (spin = 0) solution",
-                    ));
-                }
+                let mass = self.check_inflow(
+                    &mut errs,
+                    &bad,
+                    "Michel accretion",
+                    *accretion_radius,
+                    *inner_boundary_radius,
+                    *outer_radius,
+                    *count,
+                    *spacing_ratio,
+                    *held_shells,
+                );
                 if !matches!(self.eos, EosSpec::IdealGas { .. }) {
                     errs.push(bad(
                         "eos.kind",
@@ -457,38 +437,45 @@ impl Scene {
                         "must exceed 6 M (c_s^2 < 1/3 at the sonic point)",
                     ));
                 }
-                if !(accretion_radius.is_finite()
-                    && (mass.is_nan() || *accretion_radius > 2.0 * mass))
+            }
+            ParticlesSpec::GeodesicInflow {
+                density,
+                reference_radius,
+                accretion_radius,
+                inner_boundary_radius,
+                outer_radius,
+                count,
+                spacing_ratio,
+                held_shells,
+            } => {
+                let mass = self.check_inflow(
+                    &mut errs,
+                    &bad,
+                    "geodesic inflow",
+                    *accretion_radius,
+                    *inner_boundary_radius,
+                    *outer_radius,
+                    *count,
+                    *spacing_ratio,
+                    *held_shells,
+                );
+                if !matches!(self.eos, EosSpec::Polytrope { .. }) {
+                    errs.push(bad(
+                        "eos.kind",
+                        "not polytrope".into(),
+                        "geodesic inflow needs eos.kind = \"polytrope\" (a cold gas: choose k so \
+                         that the pressure is negligible)",
+                    ));
+                }
+                note(&mut errs, pos("particles.density", *density));
+                if !(reference_radius.is_finite()
+                    && (mass.is_nan() || *reference_radius > 2.0 * mass))
                 {
                     errs.push(bad(
-                        "particles.accretion_radius",
-                        accretion_radius.to_string(),
+                        "particles.reference_radius",
+                        reference_radius.to_string(),
                         "must lie outside the horizon, r > 2 M",
                     ));
-                }
-                if !(boundary_radius > accretion_radius && boundary_radius < outer_radius) {
-                    errs.push(bad(
-                        "particles.boundary_radius",
-                        boundary_radius.to_string(),
-                        "need accretion_radius < boundary_radius < outer_radius",
-                    ));
-                }
-                if !outer_radius.is_finite() {
-                    errs.push(bad(
-                        "particles.outer_radius",
-                        outer_radius.to_string(),
-                        "must be finite",
-                    ));
-                }
-                if *count == 0 {
-                    errs.push(bad(
-                        "particles.count",
-                        "0".into(),
-                        "the particle set must not be empty",
-                    ));
-                }
-                if d != 3 {
-                    errs.push(bad("dimension", d.to_string(), "Michel accretion is 3D"));
                 }
             }
             ParticlesSpec::FromSnapshot { path } => {
@@ -632,6 +619,99 @@ impl Scene {
 }
 
 /// Keeps a check's error for the report.
+impl Scene {
+    /// The checks that Michel accretion and geodesic inflow share (the spacetime, the radii,
+    /// the shells, the dimension); returns the hole's mass (NaN if the spacetime has none, an
+    /// error already pushed).
+    #[allow(clippy::too_many_arguments)]
+    fn check_inflow(
+        &self,
+        errs: &mut Vec<SceneError>,
+        bad: &dyn Fn(&str, String, &str) -> SceneError,
+        what: &str,
+        accretion_radius: f64,
+        inner_boundary_radius: Option<f64>,
+        outer_radius: f64,
+        count: usize,
+        spacing_ratio: Option<f64>,
+        held_shells: Option<usize>,
+    ) -> f64 {
+        if let Some(rb) = inner_boundary_radius
+            && !(rb >= accretion_radius && rb < outer_radius)
+        {
+            errs.push(bad(
+                "particles.inner_boundary_radius",
+                rb.to_string(),
+                "need accretion_radius <= inner_boundary_radius < outer_radius",
+            ));
+        }
+        if let Some(q) = spacing_ratio
+            && !(q.is_finite() && (0.01..=100.0).contains(&q))
+        {
+            errs.push(bad(
+                "particles.spacing_ratio",
+                q.to_string(),
+                "radial over on-shell spacing must lie in [0.01, 100]",
+            ));
+        }
+        if held_shells == Some(0) {
+            errs.push(bad(
+                "particles.held_shells",
+                "0".into(),
+                "at least one shell must be held (the injection edge needs a boundary)",
+            ));
+        }
+        // The radii are checked against the hole's mass; without Kerr-Schild there is none
+        // to check them against.
+        let mass = if let SpacetimeSpec::KerrSchild { mass, .. } = self.spacetime {
+            mass
+        } else {
+            errs.push(bad(
+                "spacetime.kind",
+                self.spacetime.name().into(),
+                &format!("{what} needs kind = \"kerr_schild\""),
+            ));
+            f64::NAN
+        };
+        if !(accretion_radius.is_finite() && (mass.is_nan() || accretion_radius > 2.0 * mass)) {
+            errs.push(bad(
+                "particles.accretion_radius",
+                accretion_radius.to_string(),
+                "must lie outside the horizon, r > 2 M",
+            ));
+        }
+        if !(outer_radius > accretion_radius) {
+            errs.push(bad(
+                "particles.outer_radius",
+                outer_radius.to_string(),
+                "must exceed accretion_radius",
+            ));
+        }
+        if !outer_radius.is_finite() {
+            errs.push(bad(
+                "particles.outer_radius",
+                outer_radius.to_string(),
+                "must be finite",
+            ));
+        }
+        if count == 0 {
+            errs.push(bad(
+                "particles.count",
+                "0".into(),
+                "the particle set must not be empty",
+            ));
+        }
+        if self.dimension != 3 {
+            errs.push(bad(
+                "dimension",
+                self.dimension.to_string(),
+                &format!("{what} is 3D"),
+            ));
+        }
+        mass
+    }
+}
+
 fn note(errs: &mut Vec<SceneError>, checked: Result<(), SceneError>) {
     if let Err(e) = checked {
         errs.push(e);

@@ -1,110 +1,305 @@
-//! Michel (1972) accretion onto a Schwarzschild black hole.
+//! Radial accretion onto a black hole with continuity-spaced shells (issue 13): Michel's
+//! (1972) transonic flow, cold geodesic inflow, the same inflow onto a spinning hole, and the
+//! study that chose the default spacing ratio.
 
 use super::*;
 
-fn michel_scene(count: usize, t_end: f64) -> Scene {
-    let particles = ParticlesSpec::Michel {
-        sonic_radius: 8.0,
-        sonic_density: 1.0,
-        accretion_radius: 2.1,
-        inner_boundary_radius: None,
-        boundary_radius: 21.0,
-        outer_radius: 27.0,
-        count,
+/// Particles at the start of the three resolutions.
+const COUNTS: [usize; 3] = [5_000, 10_000, 20_000];
+/// Shells are injected here; the held shells (one kernel support) end about 4M inside it.
+const R_OUT: f64 = 20.0;
+/// The window of the L1 norms and of Mdot(r): between the inner boundary's influence and the
+/// held shells.
+const WINDOW: (f64, f64) = (3.0, 15.0);
+/// End time: one flush of the window and more (a shell takes about 100 M from 20M to 3M).
+const T_END: f64 = 100.0;
+/// Spin of the spinning-hole case.
+const SPIN: f64 = 0.9;
+/// The cold inflow's polytrope: K so that c_s^2 / (u^r)^2 = 8.3 K = 1e-6 everywhere (for
+/// Gamma = 5/3 the ratio does not depend on r), density 1 at 10M.
+const COLD_K: f64 = 1.2e-7;
+
+/// The flow a case runs.
+#[derive(Clone, Copy)]
+enum Case {
+    Michel,
+    Cold,
+}
+
+fn inflow_scene(case: Case, count: usize, t_end: f64, spin: f64, ratio: Option<f64>) -> Scene {
+    let (particles, eos) = match case {
+        Case::Michel => (
+            ParticlesSpec::Michel {
+                sonic_radius: 8.0,
+                sonic_density: 1.0,
+                accretion_radius: 2.1,
+                inner_boundary_radius: None,
+                outer_radius: R_OUT,
+                count,
+                spacing_ratio: ratio,
+                held_shells: None,
+            },
+            EosSpec::IdealGas { gamma: GAMMA },
+        ),
+        Case::Cold => (
+            ParticlesSpec::GeodesicInflow {
+                density: 1.0,
+                reference_radius: 10.0,
+                accretion_radius: 2.1,
+                inner_boundary_radius: None,
+                outer_radius: R_OUT,
+                count,
+                spacing_ratio: ratio,
+                held_shells: None,
+            },
+            EosSpec::Polytrope {
+                k: COLD_K,
+                gamma: GAMMA,
+            },
+        ),
     };
-    let spacetime = SpacetimeSpec::KerrSchild {
-        mass: 1.0,
-        spin: 0.0,
-    };
-    let eos = EosSpec::IdealGas { gamma: GAMMA };
-    let mut s = base_scene(
-        &format!("michel_{count}"),
-        3,
-        t_end,
-        spacetime,
-        eos,
-        particles,
-    );
+    let spacetime = SpacetimeSpec::KerrSchild { mass: 1.0, spin };
+    let mut s = base_scene("inflow", 3, t_end, spacetime, eos, particles);
+    // M6 at eta = 1.3, about 250 neighbours: the shells' radial gaps grow inwards to about
+    // 2.5 mean spacings at 3M (the spacing study below), which the kernel must span.
+    s.kernel.kind = KernelKind::M6;
+    s.kernel.eta = Some(1.3);
     // A smooth, shock-free inflow: no shock dissipation is called for (the switch would see
     // the converging flow as compression and heat it).
     s.effects.viscosity = false;
     s.effects.conductivity = false;
     s.effects.switch = false;
-    s.output.every = t_end;
+    // The Courant condition sets the step (about 0.4M); the default cap of 0.1 would take
+    // four times the steps for no accuracy (RK3 on a smooth flow).
+    s.integrator.max_dt = 1.0;
+    s.output.every = t_end / 5.0;
     s
 }
 
-pub(super) fn michel(ctx: &Ctx) -> Result<Section, String> {
-    use grsph_metric::Metric as _;
-    let sol = grsph_exact::michel::Michel::new(1.0, GAMMA, 8.0, 1.0).map_err(|e| e.to_string())?;
-    let t_end = 20.0;
-    let counts: &[usize] = &[10_000, 20_000, 40_000];
-    let mut sec = Section {
-        title: "Michel accretion onto a Schwarzschild black hole (3D, Kerr-Schild)".into(),
-        ..Section::default()
+/// The exact flow of a case: (n, u^r) at r, and the exact Mdot = 4 pi n |u^r| r^2 (on
+/// Kerr-Schild sqrt(-g) = 1, so N v^r = n u^r and the flux through a coordinate sphere is
+/// this).
+/// The exact (n, u^r) as a function of r.
+type Profile = Box<dyn Fn(f64) -> (f64, f64)>;
+
+fn exact(case: Case) -> Result<(Profile, f64), String> {
+    match case {
+        Case::Michel => {
+            let sol = grsph_exact::michel::Michel::new(1.0, GAMMA, 8.0, 1.0)
+                .map_err(|e| e.to_string())?;
+            let mdot = 4.0 * std::f64::consts::PI * sol.flux;
+            Ok((
+                Box::new(move |r| {
+                    let s = sol.at(r);
+                    (s.n, s.u_r)
+                }),
+                mdot,
+            ))
+        }
+        Case::Cold => {
+            let sol = grsph_exact::michel::FreeFall::new(1.0, 1.0, 10.0, COLD_K, GAMMA)
+                .map_err(|e| e.to_string())?;
+            let s = sol.at(10.0);
+            let mdot = 4.0 * std::f64::consts::PI * s.n * s.u_r.abs() * 100.0;
+            Ok((
+                Box::new(move |r| {
+                    let s = sol.at(r);
+                    (s.n, s.u_r)
+                }),
+                mdot,
+            ))
+        }
+    }
+}
+
+/// |x|, u^r = u^t (x . v) / |x| and the particle's own flux estimate 4 pi r^2 N |v^r| (N the
+/// computing-frame density, v^r = dr/dt).
+fn radial(s: &Snapshot, a: usize) -> (f64, f64, f64) {
+    let r = s.x[a].iter().map(|c| c * c).sum::<f64>().sqrt();
+    let vr = (0..3).map(|k| s.v[a][k] * s.x[a][k]).sum::<f64>() / r;
+    (
+        r,
+        s.theta[a] * vr,
+        4.0 * std::f64::consts::PI * r * r * s.n_comp[a] * vr.abs(),
+    )
+}
+
+/// Relative volume-weighted L1 of n and u^r over the window, and the mean particle flux there.
+fn errors(s: &Snapshot, ex: &dyn Fn(f64) -> (f64, f64)) -> (f64, f64, f64) {
+    let vol = volumes(s);
+    let (mut dn, mut sn, mut du, mut su, mut flux, mut cnt) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for a in 0..s.len() {
+        let (r, ur, f) = radial(s, a);
+        if !(WINDOW.0..=WINDOW.1).contains(&r) {
+            continue;
+        }
+        let (n, u) = ex(r);
+        dn += vol[a] * (s.n[a] - n).abs();
+        sn += vol[a] * n;
+        du += vol[a] * (ur - u).abs();
+        su += vol[a] * u.abs();
+        flux += f;
+        cnt += 1.0;
+    }
+    (dn / sn, du / su, flux / cnt)
+}
+
+/// Mdot(r) in 12 bins of 1M over the window: the mean particle flux per bin.
+fn mdot_profile(s: &Snapshot) -> Vec<(f64, f64)> {
+    let bins = ((WINDOW.1 - WINDOW.0).round() as usize).max(1);
+    let mut sum = vec![(0.0, 0.0); bins];
+    for a in 0..s.len() {
+        let (r, _, f) = radial(s, a);
+        if (WINDOW.0..WINDOW.1).contains(&r) {
+            let b = (((r - WINDOW.0) / (WINDOW.1 - WINDOW.0)) * bins as f64) as usize;
+            sum[b.min(bins - 1)].0 += f;
+            sum[b.min(bins - 1)].1 += 1.0;
+        }
+    }
+    sum.iter()
+        .enumerate()
+        .filter(|(_, s)| s.1 > 0.0)
+        .map(|(b, s)| (WINDOW.0 + (b as f64 + 0.5), s.0 / s.1))
+        .collect()
+}
+
+/// (max - min) / mean of the Mdot profile.
+fn spread(p: &[(f64, f64)]) -> f64 {
+    let (lo, hi, sum) = p
+        .iter()
+        .fold((f64::INFINITY, 0.0f64, 0.0), |(lo, hi, s), q| {
+            (lo.min(q.1), hi.max(q.1), s + q.1)
+        });
+    (hi - lo) / (sum / p.len() as f64)
+}
+
+/// The worst relative mismatch of the baryon account over the run's diagnostics rows:
+/// |baryons + accreted - (baryons(0) + injected)| / (baryons(0) + injected).
+fn baryon_account(out: &Output) -> Result<f64, String> {
+    let dir = out
+        .summary
+        .checkpoint
+        .parent()
+        .ok_or("the run has no folder")?;
+    let csv = std::fs::read_to_string(dir.join("diagnostics.csv")).map_err(|e| e.to_string())?;
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or("empty diagnostics")?
+        .split(',')
+        .collect();
+    let col = |n: &str| {
+        header
+            .iter()
+            .position(|h| *h == n)
+            .ok_or(format!("no column {n}"))
     };
+    let (b, ib, ab) = (
+        col("baryons")?,
+        col("injected_baryons")?,
+        col("accreted_baryons")?,
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|c| c.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let b0 = rows.first().ok_or("no rows")?[b];
+    Ok(rows
+        .iter()
+        .map(|r| ((r[b] + r[ab]) / (b0 + r[ib]) - 1.0).abs())
+        .fold(0.0, f64::max))
+}
+
+/// The runs of one case at the three resolutions, with the table rows written into `sec`.
+struct Series3 {
+    outs: Vec<Output>,
+    l1n: Vec<f64>,
+    l1u: Vec<f64>,
+    flux: Vec<f64>,
+    res: Vec<f64>,
+}
+
+fn run_three(
+    ctx: &Ctx,
+    sec: &mut Section,
+    tag: &str,
+    case: Case,
+    spin: f64,
+) -> Result<Series3, String> {
+    let (ex, mdot) = exact(case)?;
     let _ = writeln!(
         sec.body,
-        "Michel's (1972) transonic inflow with sonic radius r_c = 8M, Gamma = 5/3 and n = 1 at \
-         r_c (grsph-exact::michel: K = {:.6}, u^r(r_c) = {:.6}), on Kerr-Schild coordinates with \
-         a = 0 (horizon-penetrating). Equal-baryon-number particles on spherical shells one \
-         local spacing apart; particles inside r = 2.1M are accreted (removed), those beyond \
-         r = 21M are held on the exact solution, and a new shell is injected at 27M whenever the \
-         outermost one has moved in by a spacing. No dissipation (a smooth flow). The run starts \
-         on the exact solution and goes to t = {t_end}M (the supersonic region is flushed \
-         several times, about one sound-crossing of the subsonic region); L1 are relative, \
-         sum V |q - q_exact| / sum V |q_exact|, over 3M <= r <= 20M.\n\n\
-         | particles (start) | particles (end) | steps | L1(n)/n | L1(u^r)/u^r | wall (s) |\n|---|---|---|---|---|---|",
-        sol.k, -sol.u_c
+        "| particles (start) | particles (end) | steps | L1(n)/n | L1(u^r)/u^r | Mdot / exact | wall (s) |\n|---|---|---|---|---|---|---|"
     );
-    let mut e_n = Vec::new();
-    let mut e_u = Vec::new();
-    let mut res = Vec::new();
-    let mut last_out = None;
-    for &count in counts {
+    let mut s3 = Series3 {
+        outs: Vec::new(),
+        l1n: Vec::new(),
+        l1u: Vec::new(),
+        flux: Vec::new(),
+        res: Vec::new(),
+    };
+    for count in COUNTS {
+        let name = format!("{tag}_{count}");
         let out = run_scene(
             &ctx.runs,
-            &format!("michel_{count}"),
-            &michel_scene(count, t_end),
+            &name,
+            &inflow_scene(case, count, T_END, spin, None),
         )?;
-        let s = &out.last;
         let first = Snapshot::read(out.summary.snapshots.first().ok_or("no snapshot")?)
             .map_err(|e| e.to_string())?;
-        let metric = grsph_metric::KerrSchild::new(1.0, 0.0).map_err(|e| e.to_string())?;
-        let rad = |a: usize| metric.radial_coordinate(&s.x[a]);
-        let u_r = |a: usize| {
-            let r = rad(a);
-            s.theta[a] * (0..3).map(|k| s.v[a][k] * s.x[a][k]).sum::<f64>() / r
-        };
-        let keep = |a: usize| (3.0..=20.0).contains(&rad(a));
-        let vol = volumes(s);
-        let (mut num_n, mut den_n, mut num_u, mut den_u) = (0.0, 0.0, 0.0, 0.0);
-        for a in (0..s.len()).filter(|&a| keep(a)) {
-            let ex = sol.at(rad(a));
-            num_n += vol[a] * (s.n[a] - ex.n).abs();
-            den_n += vol[a] * ex.n;
-            num_u += vol[a] * (u_r(a) - ex.u_r).abs();
-            den_u += vol[a] * ex.u_r.abs();
-        }
-        let (ln, lu) = (num_n / den_n, num_u / den_u);
+        let (ln, lu, f) = errors(&out.last, &*ex);
         let _ = writeln!(
             sec.body,
-            "| {} | {} | {} | {ln:.4} | {lu:.4} | {:.1} |",
+            "| {} | {} | {} | {ln:.4} | {lu:.4} | {:.4} | {:.1} |",
             first.len(),
-            s.len(),
+            out.last.len(),
             out.summary.steps,
+            f / mdot,
             out.wall
         );
-        e_n.push(ln);
-        e_u.push(lu);
-        res.push((first.len() as f64).cbrt());
-        last_out = Some(out);
+        s3.l1n.push(ln);
+        s3.l1u.push(lu);
+        s3.flux.push(f / mdot);
+        s3.res.push((first.len() as f64).cbrt());
+        s3.outs.push(out);
     }
-    let (on, ou) = (order(&res, &e_n), order(&res, &e_u));
+    Ok(s3)
+}
+
+/// The checks of an exact case (geodesic inflow, Michel): L1 at the finest resolution, orders,
+/// Mdot, and the profile plot.
+fn exact_case(
+    ctx: &Ctx,
+    sec: &mut Section,
+    tag: &str,
+    case: Case,
+    label: &str,
+) -> Result<(), String> {
+    let s3 = run_three(ctx, sec, tag, case, 0.0)?;
+    let (on, ou) = (order(&s3.res, &s3.l1n), order(&s3.res, &s3.l1u));
     let _ = writeln!(
         sec.body,
-        "\nOrders per linear resolution: n {on:.2}, u^r {ou:.2}.\n"
+        "\nOrders per linear resolution (cube root of the particle number): n {on:.2}, u^r {ou:.2}.\n"
     );
+    let finest = COUNTS[COUNTS.len() - 1];
+    let last = |v: &[f64]| v.last().copied().ok_or("no runs".to_owned());
+    sec.checks.push(Check::new(
+        &format!("L1(n)/n at {finest} particles"),
+        last(&s3.l1n)?,
+        Cmp::AtMost,
+        0.01,
+        "the issue's target: the settled flow on the steady solution to 1% over 3M-15M",
+    ));
+    sec.checks.push(Check::new(
+        &format!("L1(u^r)/u^r at {finest} particles"),
+        last(&s3.l1u)?,
+        Cmp::AtMost,
+        0.01,
+        "as for n",
+    ));
     sec.checks.push(Check::new(
         "order of L1(n)",
         on,
@@ -120,74 +315,266 @@ pub(super) fn michel(ctx: &Ctx) -> Result<Section, String> {
         "as for n",
     ));
     sec.checks.push(Check::new(
-        &format!("L1(n)/n at {} particles", counts[counts.len() - 1]),
-        *e_n.last().ok_or("no runs")?,
+        &format!("|Mdot / exact - 1| at {finest} particles"),
+        (last(&s3.flux)? - 1.0).abs(),
         Cmp::AtMost,
-        0.05,
-        "the settled flow must stay on the steady solution: 5% is about the density error of the kernel sum at the resolution of 3M (h/r ~ 0.15) and far below the O(1) departure of a flow that has not settled or lost its boundaries",
+        0.01,
+        "the issue's target; the particles' own flux 4 pi r^2 N |v^r| averaged over the window",
     ));
-    // Profile plot of the finest run.
-    let out = last_out.ok_or("no runs")?;
-    let s = &out.last;
-    let metric = grsph_metric::KerrSchild::new(1.0, 0.0).map_err(|e| e.to_string())?;
-    let line: Vec<(f64, grsph_exact::michel::MichelState)> = (0..=400)
+    let worst = s3
+        .outs
+        .iter()
+        .map(baryon_account)
+        .collect::<Result<Vec<f64>, String>>()?
+        .into_iter()
+        .fold(0.0, f64::max);
+    sec.checks.push(Check::new(
+        "baryon account: |stays + accreted - (initial + injected)| / (initial + injected)",
+        worst,
+        Cmp::AtMost,
+        1e-12,
+        "baryons move only through the boundaries: round-off of sums over ~2e4 particles",
+    ));
+    let out = s3.outs.last().ok_or("no runs")?;
+    profile_plot(ctx, sec, tag, label, case, &out.last)
+}
+
+fn profile_plot(
+    ctx: &Ctx,
+    sec: &mut Section,
+    tag: &str,
+    label: &str,
+    case: Case,
+    s: &Snapshot,
+) -> Result<(), String> {
+    let (ex, _) = exact(case)?;
+    let line: Vec<(f64, f64, f64)> = (0..=400)
         .map(|k| {
-            let r = 2.1 + (27.0 - 2.1) * f64::from(k) / 400.0;
-            (r, sol.at(r))
+            let r = 2.1 + (R_OUT - 2.1) * f64::from(k) / 400.0;
+            let (n, u) = ex(r);
+            (r, n, u)
         })
         .collect();
     let pts: Vec<(f64, f64, f64)> = (0..s.len())
         .step_by((s.len() / 5000).max(1))
         .map(|a| {
-            let r = metric.radial_coordinate(&s.x[a]);
-            let ur = s.theta[a] * (0..3).map(|k| s.v[a][k] * s.x[a][k]).sum::<f64>() / r;
+            let (r, ur, _) = radial(s, a);
             (r, s.n[a], ur)
         })
         .collect();
-    let file = "michel.png".to_owned();
+    let file = format!("{tag}.png");
+    let panel = |title: String, y: &str, log_y: bool, f: fn(&(f64, f64, f64)) -> f64| Panel {
+        title,
+        x_label: "r / M".into(),
+        y_label: y.into(),
+        log_y,
+        log_x: false,
+        series: vec![
+            Series {
+                label: "exact".into(),
+                points: line.iter().map(|p| (p.0, f(p))).collect(),
+                style: Style::Line,
+            },
+            Series {
+                label: "grsph".into(),
+                points: pts.iter().map(|p| (p.0, f(p))).collect(),
+                style: Style::Dots,
+            },
+        ],
+    };
     figure(
         &ctx.plots.join(&file),
         &[
-            Panel {
-                title: format!("Michel: n at t = {t_end} ({} particles)", s.len()),
-                x_label: "r / M".into(),
-                y_label: "n".into(),
-                log_y: true,
-                log_x: false,
-                series: vec![
-                    Series {
-                        label: "exact".into(),
-                        points: line.iter().map(|(r, e)| (*r, e.n)).collect(),
-                        style: Style::Line,
-                    },
-                    Series {
-                        label: "grsph".into(),
-                        points: pts.iter().map(|p| (p.0, p.1)).collect(),
-                        style: Style::Dots,
-                    },
-                ],
-            },
-            Panel {
-                title: "Michel: u^r".into(),
-                x_label: "r / M".into(),
-                y_label: "u^r".into(),
-                log_y: false,
-                log_x: false,
-                series: vec![
-                    Series {
-                        label: "exact".into(),
-                        points: line.iter().map(|(r, e)| (*r, e.u_r)).collect(),
-                        style: Style::Line,
-                    },
-                    Series {
-                        label: "grsph".into(),
-                        points: pts.iter().map(|p| (p.0, p.2)).collect(),
-                        style: Style::Dots,
-                    },
-                ],
-            },
+            panel(
+                format!("{label}: n at t = {T_END} ({} particles)", s.len()),
+                "n",
+                true,
+                |p| p.1,
+            ),
+            panel(format!("{label}: u^r"), "u^r", false, |p| p.2),
         ],
     )?;
     sec.plots.push(file);
+    Ok(())
+}
+
+const SETUP: &str = "Kerr-Schild coordinates (horizon-penetrating), accretion radius 2.1M (particles inside are removed and their baryon number, energy and angular momentum recorded), shells injected at 20M: every shell has the same N_s particles on a Fibonacci sphere turned by its own random rotation, one launched every dt_s = nu N_s / Mdot (continuity: the radial spacing is v^r dt_s), N_s set by the radial over on-shell spacing at 20M (the default ratio, from the study below); the domain starts filled with the shells launched earlier, placed along the exact dr/dt; the outermost shells spanning one kernel support are held on the exact solution (positions, S_i, e) every step. M6 at eta = 1.3 (about 250 neighbours), SSP-RK3 at Courant 0.3 (dt about 0.4M), no dissipation (a smooth flow). L1 are relative and volume-weighted, sum V |q - q_exact| / sum V |q_exact|, over 3M <= r <= 15M at t = 100M (a shell takes about 100M from 20M to 3M, so the window has been flushed once); Mdot is the mean over the window of the particles' own flux 4 pi r^2 N |v^r| (N the computing-frame density; on Kerr-Schild sqrt(-g) = 1, so the exact value is 4 pi n |u^r| r^2). Wall times on 2 threads.";
+
+pub(super) fn michel(ctx: &Ctx) -> Result<Section, String> {
+    let sol = grsph_exact::michel::Michel::new(1.0, GAMMA, 8.0, 1.0).map_err(|e| e.to_string())?;
+    let mut sec = Section {
+        title: "Michel accretion onto a Schwarzschild black hole (3D, Kerr-Schild)".into(),
+        ..Section::default()
+    };
+    let _ = writeln!(
+        sec.body,
+        "Michel's (1972) transonic inflow with sonic radius r_c = 8M, Gamma = 5/3 and n = 1 at \
+         r_c (grsph-exact::michel: K = {:.6}, u^r(r_c) = {:.6}), spin 0. {SETUP}\n",
+        sol.k, -sol.u_c
+    );
+    exact_case(ctx, &mut sec, "michel", Case::Michel, "Michel")?;
+    Ok(sec)
+}
+
+pub(super) fn geodesic_inflow(ctx: &Ctx) -> Result<Section, String> {
+    let mut sec = Section {
+        title: "Cold geodesic inflow onto a Schwarzschild black hole (3D, Kerr-Schild)".into(),
+        ..Section::default()
+    };
+    let _ = writeln!(
+        sec.body,
+        "Gas falling freely from rest at infinity (grsph-exact::michel::FreeFall: u^r = \
+         -sqrt(2M/r), n = (10M / r)^(3/2)), spin 0, as a polytrope with K = {COLD_K:e} and \
+         Gamma = 5/3: c_s^2 / (u^r)^2 = 1e-6 everywhere, so pressure is negligible and each \
+         particle should follow its geodesic; the density is then the kernel sum's alone. \
+         {SETUP}\n"
+    );
+    exact_case(
+        ctx,
+        &mut sec,
+        "geodesic_inflow",
+        Case::Cold,
+        "geodesic inflow",
+    )?;
+    Ok(sec)
+}
+
+pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
+    let mut sec = Section {
+        title: format!("Michel inflow onto a spinning black hole, a = {SPIN} (3D, Kerr-Schild)"),
+        ..Section::default()
+    };
+    let _ = writeln!(
+        sec.body,
+        "The Michel case's inflow (r_c = 8M, Gamma = 5/3) onto a hole of spin a = {SPIN}M: no \
+         closed-form solution, so the injected and held shells carry the Schwarzschild solution \
+         at their |x| in the spinning metric (at 16-20M the metric differs from spin 0 by \
+         O(a M / r^2), a few 1e-3), and the check is a steady state: Mdot(r), the mean particle \
+         flux in 1M bins over 3M-15M, flat, and the baryon account closed. The L1 columns \
+         compare with the spin-0 solution and only show how far spin moves the flow. {SETUP}\n"
+    );
+    let s3 = run_three(ctx, &mut sec, "michel_spin", Case::Michel, SPIN)?;
+    let out = s3.outs.last().ok_or("no runs")?;
+    let prof = mdot_profile(&out.last);
+    let sp = spread(&prof);
+    let _ = writeln!(
+        sec.body,
+        "\nMdot(r) / Mdot(Schwarzschild) at {} particles, bins of 1M from 3M: {}.\n",
+        COUNTS[COUNTS.len() - 1],
+        prof.iter()
+            .map(|p| format!(
+                "{:.4}",
+                p.1 / exact(Case::Michel).map(|e| e.1).unwrap_or(1.0)
+            ))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    sec.checks.push(Check::new(
+        "Mdot(r) spread (max - min) / mean over 3M-15M at the finest resolution",
+        sp,
+        Cmp::AtMost,
+        0.02,
+        "the issue's target for a steady state",
+    ));
+    let worst = s3
+        .outs
+        .iter()
+        .map(baryon_account)
+        .collect::<Result<Vec<f64>, String>>()?
+        .into_iter()
+        .fold(0.0, f64::max);
+    sec.checks.push(Check::new(
+        "baryon account: |stays + accreted - (initial + injected)| / (initial + injected)",
+        worst,
+        Cmp::AtMost,
+        1e-12,
+        "round-off of sums over ~2e4 particles",
+    ));
+    let file = "michel_spin.png".to_owned();
+    let mdot = exact(Case::Michel)?.1;
+    figure(
+        &ctx.plots.join(&file),
+        &[Panel {
+            title: format!("Mdot(r) / Mdot(a = 0) at t = {T_END}, a = {SPIN}"),
+            x_label: "r / M".into(),
+            y_label: "Mdot / Mdot(a = 0)".into(),
+            log_y: false,
+            log_x: false,
+            series: s3
+                .outs
+                .iter()
+                .zip(COUNTS)
+                .map(|(o, c)| Series {
+                    label: format!("{c} particles"),
+                    points: mdot_profile(&o.last)
+                        .into_iter()
+                        .map(|(r, m)| (r, m / mdot))
+                        .collect(),
+                    style: Style::Line,
+                })
+                .collect(),
+        }],
+    )?;
+    sec.plots.push(file);
+    Ok(sec)
+}
+
+/// The spacing ratios of the study; the default must be among them.
+const RATIOS: [f64; 5] = [0.1, 0.15, 0.25, 0.5, 1.0];
+/// The study's resolution and end time: the middle resolution, to 40M (the errors have
+/// settled by then; the study ranks the ratios, it does not converge them).
+const STUDY: (usize, f64) = (10_000, 40.0);
+
+pub(super) fn michel_spacing(ctx: &Ctx) -> Result<Section, String> {
+    let default = grsph_io::scene::MICHEL_SPACING_RATIO;
+    let mut sec = Section {
+        title: "Michel accretion: the shells' spacing ratio at injection".into(),
+        ..Section::default()
+    };
+    let _ = writeln!(
+        sec.body,
+        "In the steady inflow a shell's radial gap grows inwards like v^r(r) while its on-shell \
+         spacing shrinks like r, so their ratio q grows by v^r(3M) 20M / (v^r(20M) 3M), about 36 \
+         for this flow, between injection and 3M; the kernel, sized by the mean spacing, must \
+         span the radial gap at 3M (q^(2/3) mean spacings) and the on-shell gap at 20M (q^(-1/3)). \
+         The Michel case at {} particles to t = {}M for each ratio (otherwise as below); the \
+         default is {default}.\n\n\
+         | ratio at 20M | particles per shell | L1(n)/n | L1(u^r)/u^r | wall (s) |\n|---|---|---|---|---|",
+        STUDY.0, STUDY.1
+    );
+    let (ex, _) = exact(Case::Michel)?;
+    let mut best = f64::INFINITY;
+    let mut at_default = f64::NAN;
+    for q in RATIOS {
+        let out = run_scene(
+            &ctx.runs,
+            &format!("michel_ratio_{q}"),
+            &inflow_scene(Case::Michel, STUDY.0, STUDY.1, 0.0, Some(q)),
+        )?;
+        let first = Snapshot::read(out.summary.snapshots.first().ok_or("no snapshot")?)
+            .map_err(|e| e.to_string())?;
+        // Particle 0 is on the innermost shell; its shell is the particles at its radius.
+        let r0 = radial(&first, 0).0;
+        let per_shell = (0..first.len())
+            .filter(|&a| (radial(&first, a).0 / r0 - 1.0).abs() < 1e-9)
+            .count();
+        let (ln, lu, _) = errors(&out.last, &*ex);
+        let _ = writeln!(
+            sec.body,
+            "| {q} | {per_shell} | {ln:.4} | {lu:.4} | {:.1} |",
+            out.wall
+        );
+        best = best.min(ln + lu);
+        if q.to_bits() == default.to_bits() {
+            at_default = ln + lu;
+        }
+    }
+    sec.checks.push(Check::new(
+        "L1(n) + L1(u^r) at the default ratio over the study's best",
+        at_default / best,
+        Cmp::AtMost,
+        1.0 + 1e-12,
+        "the default is the study's best ratio (NaN if the default is not among the ratios)",
+    ));
     Ok(sec)
 }

@@ -39,10 +39,10 @@ pub(crate) struct Problem {
 }
 
 /// Every problem, in report order. The `--quick` subset (about 8 minutes on 2 cores) holds the
-/// cheap problems whose thresholds pass. The 3D and strong-blast runs are too costly for CI;
-/// Michel accretion and the 2D Martí & Müller tube (about a minute) currently fail some of
-/// their thresholds (docs/validation.md, docs/multid-shocks.md) and are reported by the full
-/// suite, not hidden by a loosened threshold.
+/// cheap problems whose thresholds pass. The 3D, accretion and strong-blast runs are too costly
+/// for CI; the 2D Martí & Müller tube (about a minute) currently fails some of its thresholds
+/// (docs/validation.md, docs/multid-shocks.md) and is reported by the full suite, not hidden
+/// by a loosened threshold.
 pub(crate) fn all() -> Vec<Problem> {
     let p = |name, quick, run| Problem { name, quick, run };
     vec![
@@ -57,7 +57,10 @@ pub(crate) fn all() -> Vec<Problem> {
         p("orbits", true, orbits::orbits),
         p("flrw", true, flrw::flrw),
         p("kerr_cloud_3d", true, kerr_cloud::kerr_cloud),
+        p("michel_spacing", false, michel::michel_spacing),
+        p("geodesic_inflow", false, michel::geodesic_inflow),
         p("michel", false, michel::michel),
+        p("michel_spin", false, michel::michel_spin),
     ]
 }
 
