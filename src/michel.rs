@@ -429,6 +429,17 @@ impl MichelInflow {
         }
     }
 
+    /// The boundary particles: the held shells and the inner layer (as `apply` sets them).
+    pub(crate) fn held_mask(&self, st: &State, ids: &[u64]) -> Vec<bool> {
+        let oldest_held = self.next_shell.saturating_sub(self.held_shells);
+        (0..st.len())
+            .map(|a| {
+                let r2 = (0..3).map(|k| st.x[k][a] * st.x[k][a]).sum::<f64>();
+                ids[a] / self.per_shell >= oldest_held || r2 < self.r_inner * self.r_inner
+            })
+            .collect()
+    }
+
     /// A smoothing-length guess for a particle at `x`: eta times the local spacing.
     pub(crate) fn h_guess<M: Metric>(&self, metric: &M, x: &[f64; 3]) -> f64 {
         let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();

@@ -34,7 +34,9 @@ every = {t_end}
     )
 }
 
-const RADII: &str = "accretion_radius = 2.1\nouter_radius = 16.0";
+/// The guard figures below were measured at this spacing ratio (fixed here, not the default,
+/// so that a change of the default does not move them).
+const RADII: &str = "accretion_radius = 2.1\nouter_radius = 16.0\nspacing_ratio = 0.15";
 
 #[test]
 fn bad_michel_scenes_are_rejected_naming_the_key() {
@@ -104,16 +106,29 @@ fn michel_boundaries_remove_hold_and_inject() {
     assert_eq!(all.len(), last.len(), "ids are unique");
     // The held shells: S and e are set from the exact solution, and for an ideal gas they fix
     // u and the velocity whatever N is, so u^r there is exact to con2prim's tolerance. The
-    // outermost 1% of the particles lie in the newest shell (a shell holds more than 1%), and
-    // at least the newest three shells are held.
+    // snapshot marks them (`held`), and they are the outermost particles.
     let sol = Michel::new(1.0, 5.0 / 3.0, 8.0, 1.0).unwrap();
-    let mut radii: Vec<f64> = (0..last.len()).map(|a| r(&last, a)).collect();
-    radii.sort_by(f64::total_cmp);
-    let outer = radii[radii.len() - radii.len() / 100];
+    assert_eq!(
+        last.held.len(),
+        last.len(),
+        "the snapshot marks the held shells"
+    );
+    let inner_held = (0..last.len())
+        .filter(|&a| last.held[a])
+        .map(|a| r(&last, a))
+        .fold(f64::INFINITY, f64::min);
+    let outer_free = (0..last.len())
+        .filter(|&a| !last.held[a])
+        .map(|a| r(&last, a))
+        .fold(0.0, f64::max);
+    assert!(
+        outer_free < inner_held,
+        "free particle at {outer_free} outside the held {inner_held}"
+    );
     let mut held = 0;
     for a in 0..last.len() {
         let ra = r(&last, a);
-        if ra >= outer {
+        if last.held[a] {
             held += 1;
             let ur = last.theta[a] * (0..3).map(|k| last.v[a][k] * last.x[a][k]).sum::<f64>() / ra;
             let ex = sol.at(ra).u_r;
@@ -126,7 +141,7 @@ fn michel_boundaries_remove_hold_and_inject() {
     let (mut dn, mut sn, mut du, mut su) = (0.0, 0.0, 0.0, 0.0);
     for a in 0..last.len() {
         let ra = r(&last, a);
-        if (3.0..=11.0).contains(&ra) {
+        if (3.0..=11.0).contains(&ra) && !last.held[a] {
             let vol = last.nu[a] / last.n_comp[a];
             let ex = sol.at(ra);
             let ur = last.theta[a] * (0..3).map(|k| last.v[a][k] * last.x[a][k]).sum::<f64>() / ra;
@@ -138,12 +153,13 @@ fn michel_boundaries_remove_hold_and_inject() {
     }
     let (l1n, l1u) = (dn / sn, du / su);
     eprintln!("Michel free flow at t = 20 M, 3-11 M: relative L1 n {l1n:.4}, u^r {l1u:.4}");
-    // Today's figures (3000 particles, M4, the default spacing ratio; 0.161 and 0.062 before
+    // Today's figures (3000 particles, M4, spacing ratio 0.15, held shells left out;
+    // 0.161 and 0.062 before
     // the shells were spaced by continuity): a guard 10% above them.
     assert!(l1n <= 1.1 * L1_N_TODAY, "relative L1(n) {l1n:.4}");
     assert!(l1u <= 1.1 * L1_U_TODAY, "relative L1(u^r) {l1u:.4}");
 }
 
 /// The free-flow errors of `michel_boundaries_remove_hold_and_inject` today.
-const L1_N_TODAY: f64 = 0.0125;
-const L1_U_TODAY: f64 = 0.0064;
+const L1_N_TODAY: f64 = 0.0148;
+const L1_U_TODAY: f64 = 0.0095;

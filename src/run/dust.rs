@@ -157,7 +157,7 @@ impl<M: Metric> Simulation for DustSim<'_, M> {
         (vec![0.0; self.count], vec![0.0; self.count])
     }
 
-    fn snapshot(&self, st: &State, nu: &[f64]) -> Snapshot {
+    fn snapshot(&self, st: &State, nu: &[f64], _ids: &[u64]) -> Snapshot {
         let n = st.len();
         Snapshot {
             x: (0..n)

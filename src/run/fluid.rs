@@ -99,7 +99,7 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
     };
     let (start, spacing, seeds) = match &scene.particles {
         ParticlesSpec::FromSnapshot { path } => {
-            let start = from_snapshot(scene, path)?;
+            let mut start = from_snapshot(scene, path)?;
             // A Michel run continues with its boundaries, rebuilt from the scene it was
             // started with and the checkpoint's ids and account.
             if let Some(original) = &start.original
@@ -111,6 +111,9 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
                     start.nu.first().copied().unwrap_or(0.0),
                     start.budget,
                 );
+                // The snapshot marks the held shells for analysis; the inflow holds them
+                // itself, not through the system's held mask.
+                start.held.clear();
                 inflow = Some(b);
             }
             (start, None, None)
@@ -227,8 +230,16 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
         (self.sys.derived.h.clone(), self.sys.derived.p_guess.clone())
     }
 
-    fn snapshot(&self, st: &State, _nu: &[f64]) -> Snapshot {
-        fluid_snapshot(&self.sys, st)
+    fn snapshot(&self, st: &State, _nu: &[f64], ids: &[u64]) -> Snapshot {
+        let mut snap = fluid_snapshot(&self.sys, st);
+        // A radial inflow's held shells and inner layer are boundary particles: marked so
+        // that an analysis can leave them out (they are set to the exact solution). The
+        // dynamics do not use this mask (the inflow overwrites them between steps), and a
+        // restart rebuilds it from the ids.
+        if let Some(b) = &self.inflow {
+            snap.held = b.held_mask(st, ids);
+        }
+        snap
     }
 
     fn stats(&self, _t: f64, _st: &State) -> (f64, f64, u64) {

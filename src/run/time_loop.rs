@@ -29,8 +29,8 @@ pub(super) trait Simulation {
     /// continues bit for bit.
     fn guesses(&self) -> (Vec<f64>, Vec<f64>);
     /// The particle fields of a snapshot of `st` (the loop adds time, step, ids and the
-    /// scene); `nu` holds the baryon numbers.
-    fn snapshot(&self, st: &State, nu: &[f64]) -> Snapshot;
+    /// scene); `nu` holds the baryon numbers and `ids` the particle ids.
+    fn snapshot(&self, st: &State, nu: &[f64], ids: &[u64]) -> Snapshot;
     /// The smallest and largest Lorentz factor and the con2prim iterations of the last
     /// right-hand side, for the diagnostics.
     fn stats(&self, t: f64, st: &State) -> (f64, f64, u64);
@@ -133,7 +133,12 @@ pub(super) fn time_loop(
             t >= next_out * (1.0 - 1e-12) || done || step_no == step_start && step_start == 0;
         // Snapshot data are gathered only on the steps that write them.
         let snap = if snapshot_now || checkpoint_now {
-            Some(finish_snapshot(sim.snapshot(st, &nu), t, step_no, &ids))
+            Some(finish_snapshot(
+                sim.snapshot(st, &nu, &ids),
+                t,
+                step_no,
+                &ids,
+            ))
         } else {
             None
         };

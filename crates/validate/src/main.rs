@@ -146,7 +146,9 @@ fn main() -> ExitCode {
             "--only" => only = it.next().cloned(),
             "--reuse" => scene::REUSE.store(true, std::sync::atomic::Ordering::Relaxed),
             _ => {
-                eprintln!("usage: grsph-validate [--quick] [--only PROBLEM[,PROBLEM...]] [--reuse]");
+                eprintln!(
+                    "usage: grsph-validate [--quick] [--only PROBLEM[,PROBLEM...]] [--reuse]"
+                );
                 return ExitCode::from(2);
             }
         }
@@ -183,7 +185,11 @@ fn main() -> ExitCode {
         run: problem,
     } in problems::all()
     {
-        if (quick && !in_quick) || only.as_deref().is_some_and(|o| !o.split(',').any(|k| k == name)) {
+        if (quick && !in_quick)
+            || only
+                .as_deref()
+                .is_some_and(|o| !o.split(',').any(|k| k == name))
+        {
             continue;
         }
         eprintln!("validate: {name} ...");

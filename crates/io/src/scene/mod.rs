@@ -17,7 +17,7 @@ pub const MAX_DUST_U: f64 = 1e8;
 
 /// The default radial over on-shell spacing of Michel shells at injection
 /// (`particles.spacing_ratio`).
-pub const MICHEL_SPACING_RATIO: f64 = 0.15;
+pub const MICHEL_SPACING_RATIO: f64 = 0.1;
 
 /// A whole scene.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]

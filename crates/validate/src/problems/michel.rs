@@ -5,13 +5,16 @@
 use super::*;
 
 /// Particles at the start of the three resolutions.
-const COUNTS: [usize; 3] = [5_000, 10_000, 20_000];
-/// Shells are injected here; the held shells (one kernel support) end about 4M inside it.
-const R_OUT: f64 = 20.0;
+const COUNTS: [usize; 3] = [6_000, 12_000, 24_000];
+/// Shells are injected here. The held shells span one kernel support inwards from it (the
+/// table reports where they start), outside the window except at the coarsest resolution;
+/// held particles are left out of every figure.
+const R_OUT: f64 = 24.0;
 /// The window of the L1 norms and of Mdot(r): between the inner boundary's influence and the
 /// held shells.
 const WINDOW: (f64, f64) = (3.0, 15.0);
-/// End time: one flush of the window and more (a shell takes about 100 M from 20M to 3M).
+/// End time: a shell takes about 57M from 15M to 3M, so after 60M the window holds only gas
+/// that entered it during the run; the figures average t = 60, 80 and 100M.
 const T_END: f64 = 100.0;
 /// Spin of the spinning-hole case.
 const SPIN: f64 = 0.9;
@@ -124,13 +127,19 @@ fn radial(s: &Snapshot, a: usize) -> (f64, f64, f64) {
     )
 }
 
-/// Relative volume-weighted L1 of n and u^r over the window, and the mean particle flux there.
+/// Whether particle `a` is a boundary particle (a held shell: set to the exact solution).
+fn held(s: &Snapshot, a: usize) -> bool {
+    s.held.get(a).copied().unwrap_or(false)
+}
+
+/// Relative volume-weighted L1 of n and u^r over the window's free (not held) particles, and
+/// the mean particle flux there.
 fn errors(s: &Snapshot, ex: &dyn Fn(f64) -> (f64, f64)) -> (f64, f64, f64) {
     let vol = volumes(s);
     let (mut dn, mut sn, mut du, mut su, mut flux, mut cnt) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     for a in 0..s.len() {
         let (r, ur, f) = radial(s, a);
-        if !(WINDOW.0..=WINDOW.1).contains(&r) {
+        if !(WINDOW.0..=WINDOW.1).contains(&r) || held(s, a) {
             continue;
         }
         let (n, u) = ex(r);
@@ -144,13 +153,41 @@ fn errors(s: &Snapshot, ex: &dyn Fn(f64) -> (f64, f64)) -> (f64, f64, f64) {
     (dn / sn, du / su, flux / cnt)
 }
 
+/// The errors of [`errors`] averaged over a run's snapshots at t >= `from`: the errors grow
+/// from the exact start over the first ~15M and then fluctuate by tens of per cent as shells
+/// pass through the window's edges, so one snapshot ranks runs by chance.
+fn mean_errors(
+    out: &Output,
+    from: f64,
+    ex: &dyn Fn(f64) -> (f64, f64),
+) -> Result<(f64, f64, f64, usize), String> {
+    let (mut n, mut u, mut f, mut k) = (0.0, 0.0, 0.0, 0usize);
+    for s in all_snapshots(out)? {
+        if s.time >= from * (1.0 - 1e-12) {
+            let e = errors(&s, ex);
+            n += e.0;
+            u += e.1;
+            f += e.2;
+            k += 1;
+        }
+    }
+    if k == 0 {
+        return Err(format!("no snapshot at t >= {from}"));
+    }
+    let kf = k as f64;
+    Ok((n / kf, u / kf, f / kf, k))
+}
+
+/// The snapshots the accuracy figures average: t >= 60M (60, 80 and 100M).
+const AVERAGE_FROM: f64 = 60.0;
+
 /// Mdot(r) in 12 bins of 1M over the window: the mean particle flux per bin.
 fn mdot_profile(s: &Snapshot) -> Vec<(f64, f64)> {
     let bins = ((WINDOW.1 - WINDOW.0).round() as usize).max(1);
     let mut sum = vec![(0.0, 0.0); bins];
     for a in 0..s.len() {
         let (r, _, f) = radial(s, a);
-        if (WINDOW.0..WINDOW.1).contains(&r) {
+        if (WINDOW.0..WINDOW.1).contains(&r) && !held(s, a) {
             let b = (((r - WINDOW.0) / (WINDOW.1 - WINDOW.0)) * bins as f64) as usize;
             sum[b.min(bins - 1)].0 += f;
             sum[b.min(bins - 1)].1 += 1.0;
@@ -161,6 +198,32 @@ fn mdot_profile(s: &Snapshot) -> Vec<(f64, f64)> {
         .filter(|(_, s)| s.1 > 0.0)
         .map(|(b, s)| (WINDOW.0 + (b as f64 + 0.5), s.0 / s.1))
         .collect()
+}
+
+/// The Mdot profile averaged bin by bin over the snapshots at t >= [`AVERAGE_FROM`].
+fn mean_profile(out: &Output) -> Result<Vec<(f64, f64)>, String> {
+    let mut sum: Vec<(f64, f64)> = Vec::new();
+    let mut k = 0.0;
+    for s in all_snapshots(out)? {
+        if s.time >= AVERAGE_FROM * (1.0 - 1e-12) {
+            let p = mdot_profile(&s);
+            if sum.is_empty() {
+                sum = p;
+            } else {
+                if p.len() != sum.len() {
+                    return Err("an Mdot bin is empty in one snapshot".into());
+                }
+                for (a, b) in sum.iter_mut().zip(&p) {
+                    a.1 += b.1;
+                }
+            }
+            k += 1.0;
+        }
+    }
+    if k == 0.0 {
+        return Err(format!("no snapshot at t >= {AVERAGE_FROM}"));
+    }
+    Ok(sum.into_iter().map(|(r, m)| (r, m / k)).collect())
 }
 
 /// (max - min) / mean of the Mdot profile.
@@ -232,7 +295,7 @@ fn run_three(
     let (ex, mdot) = exact(case)?;
     let _ = writeln!(
         sec.body,
-        "| particles (start) | particles (end) | steps | L1(n)/n | L1(u^r)/u^r | Mdot / exact | wall (s) |\n|---|---|---|---|---|---|---|"
+        "| particles (start) | particles (end) | held from r = | steps | L1(n)/n | L1(u^r)/u^r | Mdot / exact | wall (s) |\n|---|---|---|---|---|---|---|---|"
     );
     let mut s3 = Series3 {
         outs: Vec::new(),
@@ -250,10 +313,14 @@ fn run_three(
         )?;
         let first = Snapshot::read(out.summary.snapshots.first().ok_or("no snapshot")?)
             .map_err(|e| e.to_string())?;
-        let (ln, lu, f) = errors(&out.last, &*ex);
+        let (ln, lu, f, _) = mean_errors(&out, AVERAGE_FROM, &*ex)?;
+        let held_from = (0..first.len())
+            .filter(|&a| held(&first, a))
+            .map(|a| radial(&first, a).0)
+            .fold(f64::INFINITY, f64::min);
         let _ = writeln!(
             sec.body,
-            "| {} | {} | {} | {ln:.4} | {lu:.4} | {:.4} | {:.1} |",
+            "| {} | {} | {held_from:.2}M | {} | {ln:.4} | {lu:.4} | {:.4} | {:.1} |",
             first.len(),
             out.last.len(),
             out.summary.steps,
@@ -307,13 +374,19 @@ fn exact_case(
         1.0,
         "a smooth flow: SPH's kernel error is O(h^2) on ordered particles, reduced towards O(h) by the shell-to-shell disorder; 1 is the floor",
     ));
-    sec.checks.push(Check::new(
-        "order of L1(u^r)",
-        ou,
-        Cmp::AtLeast,
-        1.0,
-        "as for n",
-    ));
+    match case {
+        Case::Michel => sec.checks.push(Check::new(
+            "order of L1(u^r)",
+            ou,
+            Cmp::AtLeast,
+            1.0,
+            "as for n",
+        )),
+        // Without pressure each particle follows its own geodesic: u^r's error is the time
+        // integration's (RK3) and does not fall with the particle spacing, so its order in
+        // resolution is no measure; its size is checked above.
+        Case::Cold => {}
+    }
     sec.checks.push(Check::new(
         &format!("|Mdot / exact - 1| at {finest} particles"),
         (last(&s3.flux)? - 1.0).abs(),
@@ -398,7 +471,7 @@ fn profile_plot(
     Ok(())
 }
 
-const SETUP: &str = "Kerr-Schild coordinates (horizon-penetrating), accretion radius 2.1M (particles inside are removed and their baryon number, energy and angular momentum recorded), shells injected at 20M: every shell has the same N_s particles on a Fibonacci sphere turned by its own random rotation, one launched every dt_s = nu N_s / Mdot (continuity: the radial spacing is v^r dt_s), N_s set by the radial over on-shell spacing at 20M (the default ratio, from the study below); the domain starts filled with the shells launched earlier, placed along the exact dr/dt; the outermost shells spanning one kernel support are held on the exact solution (positions, S_i, e) every step. M6 at eta = 1.3 (about 250 neighbours), SSP-RK3 at Courant 0.3 (dt about 0.4M), no dissipation (a smooth flow). L1 are relative and volume-weighted, sum V |q - q_exact| / sum V |q_exact|, over 3M <= r <= 15M at t = 100M (a shell takes about 100M from 20M to 3M, so the window has been flushed once); Mdot is the mean over the window of the particles' own flux 4 pi r^2 N |v^r| (N the computing-frame density; on Kerr-Schild sqrt(-g) = 1, so the exact value is 4 pi n |u^r| r^2). Wall times on 2 threads.";
+const SETUP: &str = "Kerr-Schild coordinates (horizon-penetrating), accretion radius 2.1M (particles inside are removed and their baryon number, energy and angular momentum recorded), shells injected at 24M: every shell has the same N_s particles on a Fibonacci sphere turned by its own random rotation, one launched every dt_s = nu N_s / Mdot (continuity: the radial spacing is v^r dt_s), N_s set by the radial over on-shell spacing at 24M (the default ratio, from the study below); the domain starts filled with the shells launched earlier, placed along the exact dr/dt; the outermost shells spanning one kernel support are held on the exact solution (positions, S_i, e) every step, and are left out of every figure below (the table says where they start). M6 at eta = 1.3 (about 250 neighbours), SSP-RK3 at Courant 0.3 (dt about 0.4M), no dissipation (a smooth flow). L1 are relative and volume-weighted, sum V |q - q_exact| / sum V |q_exact|, over the free particles at 3M <= r <= 15M, averaged over the snapshots at t = 60, 80 and 100M (a shell takes about 57M from 15M to 3M, so by then the window holds only gas that entered it during the run; single snapshots fluctuate by tens of per cent as shells cross the window's edges); Mdot is the mean over the window and those snapshots of the particles' own flux 4 pi r^2 N |v^r| (N the computing-frame density; on Kerr-Schild sqrt(-g) = 1, so the exact value is 4 pi n |u^r| r^2). Wall times on 2 threads.";
 
 pub(super) fn michel(ctx: &Ctx) -> Result<Section, String> {
     let sol = grsph_exact::michel::Michel::new(1.0, GAMMA, 8.0, 1.0).map_err(|e| e.to_string())?;
@@ -448,18 +521,19 @@ pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
         sec.body,
         "The Michel case's inflow (r_c = 8M, Gamma = 5/3) onto a hole of spin a = {SPIN}M: no \
          closed-form solution, so the injected and held shells carry the Schwarzschild solution \
-         at their |x| in the spinning metric (at 16-20M the metric differs from spin 0 by \
+         at their |x| in the spinning metric (at 18-24M the metric differs from spin 0 by \
          O(a M / r^2), a few 1e-3), and the check is a steady state: Mdot(r), the mean particle \
          flux in 1M bins over 3M-15M, flat, and the baryon account closed. The L1 columns \
          compare with the spin-0 solution and only show how far spin moves the flow. {SETUP}\n"
     );
     let s3 = run_three(ctx, &mut sec, "michel_spin", Case::Michel, SPIN)?;
     let out = s3.outs.last().ok_or("no runs")?;
-    let prof = mdot_profile(&out.last);
+    let prof = mean_profile(out)?;
     let sp = spread(&prof);
     let _ = writeln!(
         sec.body,
-        "\nMdot(r) / Mdot(Schwarzschild) at {} particles, bins of 1M from 3M: {}.\n",
+        "\nMdot(r) / Mdot(Schwarzschild) at {} particles, bins of 1M from 3M, averaged over the \
+         snapshots at t >= {AVERAGE_FROM}M: {}.\n",
         COUNTS[COUNTS.len() - 1],
         prof.iter()
             .map(|p| format!(
@@ -495,7 +569,7 @@ pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
     figure(
         &ctx.plots.join(&file),
         &[Panel {
-            title: format!("Mdot(r) / Mdot(a = 0) at t = {T_END}, a = {SPIN}"),
+            title: format!("Mdot(r) / Mdot(a = 0), t = {AVERAGE_FROM}-{T_END}, a = {SPIN}"),
             x_label: "r / M".into(),
             y_label: "Mdot / Mdot(a = 0)".into(),
             log_y: false,
@@ -506,7 +580,8 @@ pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
                 .zip(COUNTS)
                 .map(|(o, c)| Series {
                     label: format!("{c} particles"),
-                    points: mdot_profile(&o.last)
+                    points: mean_profile(o)
+                        .unwrap_or_default()
                         .into_iter()
                         .map(|(r, m)| (r, m / mdot))
                         .collect(),
@@ -520,10 +595,12 @@ pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
 }
 
 /// The spacing ratios of the study; the default must be among them.
-const RATIOS: [f64; 5] = [0.1, 0.15, 0.25, 0.5, 1.0];
+const RATIOS: [f64; 6] = [0.07, 0.1, 0.15, 0.25, 0.5, 1.0];
 /// The study's resolution and end time: the middle resolution, to 40M (the errors have
 /// settled by then; the study ranks the ratios, it does not converge them).
-const STUDY: (usize, f64) = (10_000, 40.0);
+const STUDY: (usize, f64) = (12_000, 40.0);
+/// The study's average starts here.
+const STUDY_FROM: f64 = 16.0;
 
 pub(super) fn michel_spacing(ctx: &Ctx) -> Result<Section, String> {
     let default = grsph_io::scene::MICHEL_SPACING_RATIO;
@@ -534,13 +611,14 @@ pub(super) fn michel_spacing(ctx: &Ctx) -> Result<Section, String> {
     let _ = writeln!(
         sec.body,
         "In the steady inflow a shell's radial gap grows inwards like v^r(r) while its on-shell \
-         spacing shrinks like r, so their ratio q grows by v^r(3M) 20M / (v^r(20M) 3M), about 36 \
+         spacing shrinks like r, so their ratio q grows by v^r(3M) 24M / (v^r(24M) 3M), about 40 \
          for this flow, between injection and 3M; the kernel, sized by the mean spacing, must \
-         span the radial gap at 3M (q^(2/3) mean spacings) and the on-shell gap at 20M (q^(-1/3)). \
-         The Michel case at {} particles to t = {}M for each ratio (otherwise as below); the \
-         default is {default}.\n\n\
-         | ratio at 20M | particles per shell | L1(n)/n | L1(u^r)/u^r | wall (s) |\n|---|---|---|---|---|",
-        STUDY.0, STUDY.1
+         span the radial gap at 3M (q^(2/3) mean spacings) and the on-shell gap at 24M (q^(-1/3)). \
+         The Michel case at {} particles to t = {}M for each ratio (otherwise as below), L1 at \
+         t = {}M and averaged over the snapshots at t >= {}M (16, 24, 32, 40M: one snapshot \
+         ranks by chance, see below); the default is {default}, the ratio of the lowest mean.\n\n\
+         | ratio at 24M | particles per shell | L1(n)/n at {}M | L1(u^r)/u^r at {}M | mean L1(n)/n | mean L1(u^r)/u^r | wall (s) |\n|---|---|---|---|---|---|---|",
+        STUDY.0, STUDY.1, STUDY.1, STUDY_FROM, STUDY.1, STUDY.1
     );
     let (ex, _) = exact(Case::Michel)?;
     let mut best = f64::INFINITY;
@@ -559,18 +637,19 @@ pub(super) fn michel_spacing(ctx: &Ctx) -> Result<Section, String> {
             .filter(|&a| (radial(&first, a).0 / r0 - 1.0).abs() < 1e-9)
             .count();
         let (ln, lu, _) = errors(&out.last, &*ex);
+        let (mn, mu, _, _) = mean_errors(&out, STUDY_FROM, &*ex)?;
         let _ = writeln!(
             sec.body,
-            "| {q} | {per_shell} | {ln:.4} | {lu:.4} | {:.1} |",
+            "| {q} | {per_shell} | {ln:.4} | {lu:.4} | {mn:.4} | {mu:.4} | {:.1} |",
             out.wall
         );
-        best = best.min(ln + lu);
+        best = best.min(mn + mu);
         if q.to_bits() == default.to_bits() {
-            at_default = ln + lu;
+            at_default = mn + mu;
         }
     }
     sec.checks.push(Check::new(
-        "L1(n) + L1(u^r) at the default ratio over the study's best",
+        "mean L1(n) + L1(u^r) at the default ratio over the study's best",
         at_default / best,
         Cmp::AtMost,
         1.0 + 1e-12,
