@@ -380,7 +380,17 @@ impl MichelInflow {
         for k in 0..p {
             let r = inflow.track[(inflow.top - k) as usize];
             for x in inflow.shell_points(k, r) {
-                let (v, _, n, p_ex, _) = exact_at(metric, &inflow.sol, t0, &x);
+                let (v, w, n, p_ex, _) = exact_at(metric, &inflow.sol, t0, &x);
+                // The radial flow needs a timelike 4-velocity with u^phi = 0, which does not
+                // exist inside a spinning hole's ergoregion: refused here, not left to fail in
+                // con2prim at the first step.
+                if !(w.is_finite() && w >= 1.0 && v.iter().all(|c| c.is_finite())) {
+                    return Err(RunError::Setup(format!(
+                        "particles.accretion_radius = {r_acc}: the exact radial flow has no \
+                         physical state at |x| = {r} (x = {x:?}, W = {w}); on a spinning hole \
+                         keep the accretion radius outside the ergoregion"
+                    )));
+                }
                 seeds.push(Seed {
                     x,
                     lattice: x,

@@ -155,7 +155,8 @@ impl Michel {
 }
 
 /// Cold radial inflow: gas falling freely from rest at infinity along radial geodesics of a
-/// Schwarzschild hole (marginally bound, E = -u_t = 1), with u^r = -sqrt(2M/r) from the
+/// Schwarzschild hole (marginally bound, E = -u_t = 1; Misner, Thorne & Wheeler 1973, section
+/// 25.5, radial geodesics), with u^r = -sqrt(2M/r) from the
 /// normalisation -(1 - 2M/r)(u^t)^2 + (u^r)^2 / (1 - 2M/r) = -1 and u_t = -1, and the density
 /// from the baryon flux n u^r r^2 = const: n = n_ref (r_ref / r)^(3/2). It holds in
 /// Schwarzschild and in Kerr-Schild coordinates with a = 0 (they share r, n and u^r). It is the

@@ -276,6 +276,24 @@ fn baryon_account(out: &Output) -> Result<f64, String> {
         .fold(0.0, f64::max))
 }
 
+/// The baryon account's worst mismatch over a case's runs, as a check.
+fn baryon_check(s3: &Series3) -> Result<Check, String> {
+    let worst = s3
+        .outs
+        .iter()
+        .map(baryon_account)
+        .collect::<Result<Vec<f64>, String>>()?
+        .into_iter()
+        .fold(0.0, f64::max);
+    Ok(Check::new(
+        "baryon account: |stays + accreted - (initial + injected)| / (initial + injected)",
+        worst,
+        Cmp::AtMost,
+        1e-12,
+        "baryons move only through the boundaries: round-off of sums over ~2e4 particles",
+    ))
+}
+
 /// The runs of one case at the three resolutions, with the table rows written into `sec`.
 struct Series3 {
     outs: Vec<Output>,
@@ -394,20 +412,7 @@ fn exact_case(
         0.01,
         "the issue's target; the particles' own flux 4 pi r^2 N |v^r| averaged over the window",
     ));
-    let worst = s3
-        .outs
-        .iter()
-        .map(baryon_account)
-        .collect::<Result<Vec<f64>, String>>()?
-        .into_iter()
-        .fold(0.0, f64::max);
-    sec.checks.push(Check::new(
-        "baryon account: |stays + accreted - (initial + injected)| / (initial + injected)",
-        worst,
-        Cmp::AtMost,
-        1e-12,
-        "baryons move only through the boundaries: round-off of sums over ~2e4 particles",
-    ));
+    sec.checks.push(baryon_check(&s3)?);
     let out = s3.outs.last().ok_or("no runs")?;
     profile_plot(ctx, sec, tag, label, case, &out.last)
 }
@@ -550,20 +555,7 @@ pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
         0.02,
         "the issue's target for a steady state",
     ));
-    let worst = s3
-        .outs
-        .iter()
-        .map(baryon_account)
-        .collect::<Result<Vec<f64>, String>>()?
-        .into_iter()
-        .fold(0.0, f64::max);
-    sec.checks.push(Check::new(
-        "baryon account: |stays + accreted - (initial + injected)| / (initial + injected)",
-        worst,
-        Cmp::AtMost,
-        1e-12,
-        "round-off of sums over ~2e4 particles",
-    ));
+    sec.checks.push(baryon_check(&s3)?);
     let file = "michel_spin.png".to_owned();
     let mdot = exact(Case::Michel)?.1;
     figure(
