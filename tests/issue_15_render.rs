@@ -10,13 +10,11 @@ use grsph::io::{Scene, Snapshot};
 use grsph::kernel::{CubicSpline, Kernel};
 use grsph::render::{Field, Mode, RenderOptions, map, render};
 use grsph::run::{RunOptions, run};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("grsph-render-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn dir(name: &str) -> common::Scratch {
+    common::Scratch::new("grsph-render", name)
 }
 
 fn run_scene(text: &str, out: &Path, max_steps: Option<u64>) -> grsph::run::RunSummary {

@@ -41,8 +41,9 @@ fn every_builtin_scene_validates_and_its_passes_resolve_as_compiled() {
     for (name, text) in grsph::scenes::BUILTIN {
         let s = Scene::from_toml(text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(&s.name, name, "scene name matches its key");
-        let summary = run(&s, &opts(&tmp(name), text, Some(1), true))
-            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let scratch = tmp(name);
+        let summary =
+            run(&s, &opts(&scratch, text, Some(1), true)).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(summary.passes, grsph::run::resolve_passes(&s), "{name}");
     }
 }
@@ -69,7 +70,8 @@ fn passes_that_are_off_never_run() {
     // `cargo test`, which would add their passes).
     let (before, s, c) = own_pool(|| {
         let before = counts();
-        let s = run(&scene, &opts(&tmp("minimal"), &text, Some(5), true)).unwrap();
+        let scratch = tmp("minimal");
+        let s = run(&scene, &opts(&scratch, &text, Some(5), true)).unwrap();
         (before, s, counts())
     });
     assert!(
@@ -101,7 +103,8 @@ fn passes_that_are_off_never_run() {
     // `cargo test`, which would add their passes).
     let (before, c) = own_pool(|| {
         let before = counts();
-        run(&scene, &opts(&tmp("full"), &text, Some(3), true)).unwrap();
+        let scratch = tmp("full");
+        run(&scene, &opts(&scratch, &text, Some(3), true)).unwrap();
         (before, counts())
     });
     assert!(
@@ -119,7 +122,8 @@ fn passes_that_are_off_never_run() {
     // `cargo test`, which would add their passes).
     let (before, s, c) = own_pool(|| {
         let before = counts();
-        let s = run(&scene, &opts(&tmp("dust"), text, Some(20), true)).unwrap();
+        let scratch = tmp("dust");
+        let s = run(&scene, &opts(&scratch, text, Some(20), true)).unwrap();
         (before, s, counts())
     });
     assert!(c.geodesic > before.geodesic && c.gravity > before.gravity);
@@ -502,7 +506,8 @@ radius = 0.2
 center = [0.5, 0.5, 0.0]
 "#;
     let scene = Scene::from_toml(text, "blast").unwrap();
-    let s = run(&scene, &opts(&tmp("blast"), text, Some(1), true)).unwrap();
+    let scratch = tmp("blast");
+    let s = run(&scene, &opts(&scratch, text, Some(1), true)).unwrap();
     let snap = read_all(&s.snapshots[0]);
     let hot = snap.p.iter().filter(|&&p| p > 1.0).count();
     // Lattice points within r = 0.2 of the centre: about pi 0.2^2 / 0.05^2 = 50.

@@ -103,11 +103,42 @@ pub(crate) fn build<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D:
     (sys, st)
 }
 
-/// A fresh scratch folder for one test's run (removed first if an earlier run left it).
-pub(crate) fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+/// A scratch folder that is removed when the guard goes out of scope, so that test runs do
+/// not leave their outputs (megabytes each) in the system's temporary folder.
+pub(crate) struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    /// A fresh folder under the system's temporary folder, named by the process and `name`
+    /// (removed first if an earlier run left it).
+    pub(crate) fn new(prefix: &str, name: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("{prefix}-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        Self(d)
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A fresh scratch folder for one test's run, removed when the guard is dropped.
+pub(crate) fn tmp(name: &str) -> Scratch {
+    Scratch::new("grsph-test", name)
 }
 
 /// Run options for a test: into `dir`, at most `max_steps`, no progress bar.
@@ -138,12 +169,12 @@ pub(crate) fn scene(text: &str) -> grsph::io::ValidScene {
 
 /// Runs `text` (scene file name `name`) for zero steps and returns its first snapshot.
 pub(crate) fn first_snapshot(text: &str, name: &str) -> grsph::io::Snapshot {
-    let dir = std::env::temp_dir().join(format!("grsph-test-{}-{name}", std::process::id()));
+    let dir = tmp(name);
     let scene = grsph::io::Scene::from_toml(text, name).unwrap();
     let summary = grsph::run::run(
         &scene,
         &grsph::run::RunOptions {
-            out_dir: dir,
+            out_dir: dir.to_path_buf(),
             scene_text: text.to_owned(),
             max_steps: Some(0),
             overwrite: true,
