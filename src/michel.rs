@@ -277,6 +277,8 @@ pub(crate) struct MichelInflow {
     next_shell: u64,
     /// r(j dt_s): the radius of a shell j shell intervals after its launch, j = 0, 1, ...
     track: Vec<f64>,
+    /// The radius of the innermost pre-filled shell.
+    filled_to: f64,
     seed: u64,
     budget: BoundaryBudget,
 }
@@ -350,6 +352,7 @@ impl MichelInflow {
             t0,
             next_shell: 0,
             track: vec![r_out],
+            filled_to: r_out,
             seed,
             budget: BoundaryBudget::default(),
         };
@@ -376,21 +379,42 @@ impl MichelInflow {
         }
         inflow.top = p - 1;
         inflow.next_shell = p;
-        let mut seeds = Vec::with_capacity((p * per_shell) as usize);
-        for k in 0..p {
+        // The pre-fill reaches inwards as far as the shells can start on the exact flow:
+        // outside the static limit (g_tt < 0), so not inside the horizon (particles may not
+        // start there; they cross it during the run), and not inside a spinning hole's
+        // ergoregion, where the radial state (no rotation) of the Schwarzschild solution has
+        // no physical counterpart; and with a finite exact state. The shells inside start
+        // unborn; the flow fills the region within a few M.
+        let physical = |k: u64| {
+            let r = inflow.track[(inflow.top - k) as usize];
+            inflow.shell_points(k, r).into_iter().all(|x| {
+                let (v, w, _, _, _) = exact_at(metric, &inflow.sol, t0, &x);
+                w.is_finite()
+                    && w >= 1.0
+                    && v.iter().all(|c| c.is_finite())
+                    && !metric.is_inside_horizon(&x, 1.0)
+                    && metric.g_dn(&[t0, x[0], x[1], x[2]])[0][0] < 0.0
+            })
+        };
+        let mut first = p;
+        while first > 0 && physical(first - 1) {
+            first -= 1;
+        }
+        if first == p {
+            return Err(RunError::Setup(format!(
+                "Michel accretion: the exact radial flow has no physical state outside the \
+                 horizon at particles.outer_radius = {r_out}"
+            )));
+        }
+        inflow.filled_to = inflow.track[(inflow.top - first) as usize];
+        // The innermost shell that starts is shell 0 (a particle's id gives its shell).
+        inflow.top -= first;
+        inflow.next_shell -= first;
+        let mut seeds = Vec::with_capacity((inflow.next_shell * per_shell) as usize);
+        for k in 0..inflow.next_shell {
             let r = inflow.track[(inflow.top - k) as usize];
             for x in inflow.shell_points(k, r) {
-                let (v, w, n, p_ex, _) = exact_at(metric, &inflow.sol, t0, &x);
-                // The radial flow needs a timelike 4-velocity with u^phi = 0, which does not
-                // exist inside a spinning hole's ergoregion: refused here, not left to fail in
-                // con2prim at the first step.
-                if !(w.is_finite() && w >= 1.0 && v.iter().all(|c| c.is_finite())) {
-                    return Err(RunError::Setup(format!(
-                        "particles.accretion_radius = {r_acc}: the exact radial flow has no \
-                         physical state at |x| = {r} (x = {x:?}, W = {w}); on a spinning hole \
-                         keep the accretion radius outside the ergoregion"
-                    )));
-                }
+                let (v, _, n, p_ex, _) = exact_at(metric, &inflow.sol, t0, &x);
                 seeds.push(Seed {
                     x,
                     lattice: x,
@@ -428,6 +452,19 @@ impl MichelInflow {
     /// Particles per shell, time between shells and held shells (for the run's report).
     pub(crate) fn layout(&self) -> (u64, f64, u64) {
         (self.per_shell, self.dt_s, self.held_shells)
+    }
+
+    /// The radius of the innermost shell at the start: the accretion radius's neighbourhood
+    /// unless the horizon or an unphysical exact state stopped the pre-fill further out.
+    pub(crate) fn filled_to(&self) -> f64 {
+        self.filled_to
+    }
+
+    /// Whether shells that would lie outside the accretion radius were left out at the start.
+    pub(crate) fn prefill_stopped(&self) -> bool {
+        self.track
+            .iter()
+            .any(|&r| r > self.r_acc && r < self.filled_to)
     }
 
     /// For cold free fall, the largest c_s^2 / (u^r)^2 between the accretion and outer radii

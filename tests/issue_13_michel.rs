@@ -257,3 +257,55 @@ fn bad_michel_keys_are_refused_naming_them() {
     let e = err("boundary_radius = 10.0");
     assert!(e.contains("boundary_radius"), "{e}");
 }
+
+/// Kerr-Schild coordinates are regular through the horizon, so the accretion radius may lie
+/// inside it: the shells start outside the horizon (and, on the spinning hole, outside the
+/// ergoregion, where the Schwarzschild state they start on has no physical counterpart), and
+/// the flow carries them in.
+#[test]
+fn the_accretion_radius_may_lie_inside_the_horizon() {
+    // (spin, accretion radius, the largest |x| of the static limit: the horizon at spin 0,
+    // the ergosurface's equator sqrt(4 + a^2) at a = 0.9).
+    for (spin, r_acc, r_static) in [(0.0, 1.2, 2.0), (0.9, 1.5, (4.0f64 + 0.81).sqrt())] {
+        let text = scene_text("", 3000, 6.0)
+            .replace("spin = 0.0", &format!("spin = {spin:?}"))
+            .replace(
+                "accretion_radius = 2.1",
+                &format!("accretion_radius = {r_acc:?}"),
+            );
+        let dir = tmp(&format!("inside-{spin}"));
+        let sum = run(
+            &Scene::from_toml(&text, "m").unwrap(),
+            &opts(&dir, &text, None),
+        )
+        .unwrap_or_else(|e| panic!("spin {spin}: {e}"));
+        let first = Snapshot::read(&sum.snapshots[0]).unwrap();
+        let last = Snapshot::read(sum.snapshots.last().unwrap()).unwrap();
+        let r = |s: &Snapshot, a: usize| s.x[a].iter().map(|c| c * c).sum::<f64>().sqrt();
+        let start = (0..first.len())
+            .map(|a| r(&first, a))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            start > r_static,
+            "spin {spin}: a particle starts at |x| = {start}"
+        );
+        // The flow carried shells through the static limit to the accretion radius inside it
+        // (the innermost shells start a shell gap or more outside r_static).
+        let (header, table) = rows(&dir);
+        let col = header.iter().position(|h| h == "accreted_baryons").unwrap();
+        let accreted = table.last().unwrap()[col];
+        assert!(accreted > 0.0, "spin {spin}: nothing reached r = {r_acc}");
+        let end = (0..last.len())
+            .map(|a| r(&last, a))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            end >= r_acc,
+            "spin {spin}: a particle at |x| = {end} was not accreted"
+        );
+        assert!(
+            (0..last.len()).all(|a| last.n[a] > 0.0 && last.u[a] > 0.0),
+            "spin {spin}: an unphysical state"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

@@ -57,9 +57,10 @@ fn bad_michel_scenes_are_rejected_naming_the_key() {
         e.contains("spacetime.kind") && e.contains("minkowski"),
         "{e}"
     );
-    let e = err("0.0", "accretion_radius = 1.5\nouter_radius = 16.0");
+    // Inside the horizon is allowed (Kerr-Schild is regular there), near the singularity not.
+    let e = err("0.0", "accretion_radius = 0.9\nouter_radius = 16.0");
     assert!(
-        e.contains("particles.accretion_radius") && e.contains("1.5"),
+        e.contains("particles.accretion_radius") && e.contains("0.9"),
         "{e}"
     );
     let e = err("0.0", "accretion_radius = 2.1\nouter_radius = 2.0");

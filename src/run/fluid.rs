@@ -130,6 +130,17 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
                     seeds.len()
                 );
             }
+            // Said whether or not progress is shown: the run does not start as the scene's
+            // count suggests.
+            if b.prefill_stopped() {
+                eprintln!(
+                    "grsph: radial inflow: the shells start from r = {:.4} M inwards to \
+                     {:.4} M only (inside, the horizon or a state the radial flow cannot have); \
+                     the flow fills the rest",
+                    spec.outer_radius,
+                    b.filled_to()
+                );
+            }
             if let Some(ratio) = b.pressure_ratio(spec.outer_radius) {
                 eprintln!(
                     "grsph: geodesic inflow: the neglected pressure has c_s^2 / (u^r)^2 up to \

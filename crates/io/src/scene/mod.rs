@@ -327,7 +327,8 @@ pub enum ParticlesSpec {
     /// each, one shell launched from `outer_radius` every `dt_s = nu N_s / Mdot`, so that the
     /// radial spacing is v dt_s (continuity; Liptai & Price 2019 build Phantom's test so).
     /// At the start the domain is filled with the shells launched earlier, placed along the
-    /// exact solution's dr/dt. During the run particles inside `accretion_radius` are removed
+    /// exact solution's dr/dt, as far in as they can start (outside the static limit, g_tt < 0:
+    /// the horizon at spin 0, the ergosurface on a spinning hole). During the run particles inside `accretion_radius` are removed
     /// and recorded, and the outermost `held_shells` shells are set to the exact solution
     /// (positions, S_i and e) every step.
     Michel {
@@ -335,7 +336,9 @@ pub enum ParticlesSpec {
         sonic_radius: f64,
         /// Rest density at the sonic point.
         sonic_density: f64,
-        /// Particles inside this radius are accreted (removed); > 2 M (the horizon).
+        /// Particles inside this radius (|x|) are accreted (removed). It may lie inside the
+        /// horizon (Kerr-Schild coordinates are regular there) but must keep clear of the
+        /// singularity: |x| > sqrt(r_+^2 / 4 + a^2).
         accretion_radius: f64,
         /// Particles between `accretion_radius` and this radius are held on the exact solution
         /// (S_i and e; an inner boundary layer giving the free flow outside it a full kernel
@@ -369,7 +372,7 @@ pub enum ParticlesSpec {
         density: f64,
         /// The radius where the rest density is `density` (> 2 M).
         reference_radius: f64,
-        /// Particles inside this radius are accreted (removed); > 2 M.
+        /// Particles inside this radius are accreted (removed); as for `michel`.
         accretion_radius: f64,
         /// As for `michel`.
         #[serde(default)]

@@ -663,21 +663,31 @@ impl Scene {
         }
         // The radii are checked against the hole's mass; without Kerr-Schild there is none
         // to check them against.
-        let mass = if let SpacetimeSpec::KerrSchild { mass, .. } = self.spacetime {
-            mass
+        let (mass, spin) = if let SpacetimeSpec::KerrSchild { mass, spin } = self.spacetime {
+            (mass, spin)
         } else {
             errs.push(bad(
                 "spacetime.kind",
                 self.spacetime.name().into(),
                 &format!("{what} needs kind = \"kerr_schild\""),
             ));
-            f64::NAN
+            (f64::NAN, 0.0)
         };
-        if !(accretion_radius.is_finite() && (mass.is_nan() || accretion_radius > 2.0 * mass)) {
+        // Kerr-Schild coordinates are regular through the horizon, so the accretion radius may
+        // lie inside it (as the inner boundaries of grid codes in these coordinates do), but
+        // it must keep clear of the singularity: the Kerr-Schild r stays above r_+ / 2 on the
+        // whole sphere |x| = accretion_radius (its least r, on the equator, is
+        // sqrt(|x|^2 - a^2)).
+        let r_plus = mass + (mass * mass - spin * spin).max(0.0).sqrt();
+        let least = (0.25 * r_plus * r_plus + spin * spin).sqrt();
+        if !(accretion_radius.is_finite() && (mass.is_nan() || accretion_radius > least)) {
             errs.push(bad(
                 "particles.accretion_radius",
                 accretion_radius.to_string(),
-                "must lie outside the horizon, r > 2 M",
+                &format!(
+                    "must keep clear of the singularity: |x| > sqrt(r_+^2 / 4 + a^2) = {least} \
+                     (Kerr-Schild r above r_+ / 2 everywhere on the sphere)"
+                ),
             ));
         }
         if !(outer_radius > accretion_radius) {
