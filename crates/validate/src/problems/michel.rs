@@ -4,10 +4,23 @@
 
 use super::*;
 
-/// Particles at the start of the three resolutions.
-const COUNTS: [usize; 3] = [6_000, 12_000, 24_000];
+/// Particles at the start of the three resolutions of the Michel cases. At 6000 the held
+/// shells (one kernel support, about 13M) started at 11M and left the window a third of its
+/// width.
+const COUNTS: [usize; 3] = [12_000, 24_000, 48_000];
+/// The cold inflow's resolutions: it meets its targets by 24000, and its run at 48000 (about
+/// 15 min) was not made.
+const COLD_COUNTS: [usize; 3] = [6_000, 12_000, 24_000];
+
+/// The resolutions of a case.
+fn counts(case: Case) -> [usize; 3] {
+    match case {
+        Case::Michel => COUNTS,
+        Case::Cold => COLD_COUNTS,
+    }
+}
 /// Shells are injected here. The held shells span one kernel support inwards from it (the
-/// table reports where they start), outside the window except at the coarsest resolution;
+/// table reports where they start), at the window's outer edge at the coarsest resolution;
 /// held particles are left out of every figure.
 const R_OUT: f64 = 24.0;
 /// The window of the L1 norms and of Mdot(r): between the inner boundary's influence and the
@@ -18,6 +31,12 @@ const WINDOW: (f64, f64) = (3.0, 15.0);
 const T_END: f64 = 100.0;
 /// Spin of the spinning-hole case.
 const SPIN: f64 = 0.9;
+/// The accretion radius on the hole without spin (Phantom's choice, Liptai & Price 2019).
+const R_ACC: f64 = 2.1;
+/// The accretion radius on the spinning hole: the shells carry the Schwarzschild state, which
+/// has no physical counterpart inside the ergoregion (|x| up to sqrt(4 + a^2) M = 2.19M at
+/// a = 0.9, on the equator), so the shells must be removed before they reach it.
+const R_ACC_SPIN: f64 = 2.3;
 /// The cold inflow's polytrope: K so that c_s^2 / (u^r)^2 = 8.3 K = 1e-6 everywhere (for
 /// Gamma = 5/3 the ratio does not depend on r), density 1 at 10M.
 const COLD_K: f64 = 1.2e-7;
@@ -30,12 +49,13 @@ enum Case {
 }
 
 fn inflow_scene(case: Case, count: usize, t_end: f64, spin: f64, ratio: Option<f64>) -> Scene {
+    let accretion_radius = if spin == 0.0 { R_ACC } else { R_ACC_SPIN };
     let (particles, eos) = match case {
         Case::Michel => (
             ParticlesSpec::Michel {
                 sonic_radius: 8.0,
                 sonic_density: 1.0,
-                accretion_radius: 2.1,
+                accretion_radius,
                 inner_boundary_radius: None,
                 outer_radius: R_OUT,
                 count,
@@ -48,7 +68,7 @@ fn inflow_scene(case: Case, count: usize, t_end: f64, spin: f64, ratio: Option<f
             ParticlesSpec::GeodesicInflow {
                 density: 1.0,
                 reference_radius: 10.0,
-                accretion_radius: 2.1,
+                accretion_radius,
                 inner_boundary_radius: None,
                 outer_radius: R_OUT,
                 count,
@@ -65,8 +85,8 @@ fn inflow_scene(case: Case, count: usize, t_end: f64, spin: f64, ratio: Option<f
     let mut s = base_scene("inflow", 3, t_end, spacetime, eos, particles);
     // M6 at eta = 1.3, about 250 neighbours: the shells' radial gaps grow inwards to about
     // 2.5 mean spacings at 3M (the spacing study below), which the kernel must span.
-    s.kernel.kind = KernelKind::M6;
-    s.kernel.eta = Some(1.3);
+    s.kernel.kind = INFLOW_KERNEL.0;
+    s.kernel.eta = Some(INFLOW_KERNEL.1);
     // A smooth, shock-free inflow: no shock dissipation is called for (the switch would see
     // the converging flow as compression and heat it).
     s.effects.viscosity = false;
@@ -290,7 +310,7 @@ fn baryon_check(s3: &Series3) -> Result<Check, String> {
         worst,
         Cmp::AtMost,
         1e-12,
-        "baryons move only through the boundaries: round-off of sums over ~2e4 particles",
+        "baryons move only through the boundaries: round-off of sums over ~5e4 particles",
     ))
 }
 
@@ -322,7 +342,7 @@ fn run_three(
         flux: Vec::new(),
         res: Vec::new(),
     };
-    for count in COUNTS {
+    for count in counts(case) {
         let name = format!("{tag}_{count}");
         let out = run_scene(
             &ctx.runs,
@@ -369,7 +389,7 @@ fn exact_case(
         sec.body,
         "\nOrders per linear resolution (cube root of the particle number): n {on:.2}, u^r {ou:.2}.\n"
     );
-    let finest = COUNTS[COUNTS.len() - 1];
+    let finest = counts(case)[2];
     let last = |v: &[f64]| v.last().copied().ok_or("no runs".to_owned());
     sec.checks.push(Check::new(
         &format!("L1(n)/n at {finest} particles"),
@@ -428,7 +448,7 @@ fn profile_plot(
     let (ex, _) = exact(case)?;
     let line: Vec<(f64, f64, f64)> = (0..=400)
         .map(|k| {
-            let r = 2.1 + (R_OUT - 2.1) * f64::from(k) / 400.0;
+            let r = R_ACC + (R_OUT - R_ACC) * f64::from(k) / 400.0;
             let (n, u) = ex(r);
             (r, n, u)
         })
@@ -529,7 +549,10 @@ pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
          at their |x| in the spinning metric (at 18-24M the metric differs from spin 0 by \
          O(a M / r^2), a few 1e-3), and the check is a steady state: Mdot(r), the mean particle \
          flux in 1M bins over 3M-15M, flat, and the baryon account closed. The L1 columns \
-         compare with the spin-0 solution and only show how far spin moves the flow. {SETUP}\n"
+         compare with the spin-0 solution and only show how far spin moves the flow. {SETUP} \
+         On this hole the accretion radius is {R_ACC_SPIN}M instead: the Schwarzschild state the \
+         shells start with has no physical counterpart inside the ergoregion (|x| up to \
+         sqrt(4M^2 + a^2) = 2.19M on the equator), where no shell may start.\n"
     );
     let s3 = run_three(ctx, &mut sec, "michel_spin", Case::Michel, SPIN)?;
     let out = s3.outs.last().ok_or("no runs")?;
@@ -588,7 +611,7 @@ pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
 
 /// The spacing ratios of the study; the default must be among them.
 const RATIOS: [f64; 6] = [0.07, 0.1, 0.15, 0.25, 0.5, 1.0];
-/// The study's resolution and end time: the middle resolution, to 40M (the errors have
+/// The study's resolution and end time: the coarsest resolution, to 40M (the errors have
 /// settled by then; the study ranks the ratios, it does not converge them).
 const STUDY: (usize, f64) = (12_000, 40.0);
 /// The study's average starts here.
@@ -646,6 +669,66 @@ pub(super) fn michel_spacing(ctx: &Ctx) -> Result<Section, String> {
         Cmp::AtMost,
         1.0 + 1e-12,
         "the default is the study's best ratio (NaN if the default is not among the ratios)",
+    ));
+    Ok(sec)
+}
+
+/// The kernels of the kernel study: (kernel, eta, support radius in h).
+const KERNELS: [(KernelKind, f64, f64); 5] = [
+    (KernelKind::M4, 1.2, 2.0),
+    (KernelKind::M6, 1.0, 3.0),
+    (KernelKind::M6, 1.3, 3.0),
+    (KernelKind::WendlandC6, 1.7, 2.0),
+    (KernelKind::WendlandC6, 2.0, 2.0),
+];
+/// The kernel the inflow cases use (an entry of [`KERNELS`]).
+const INFLOW_KERNEL: (KernelKind, f64) = (KernelKind::M6, 1.3);
+
+pub(super) fn michel_kernels(ctx: &Ctx) -> Result<Section, String> {
+    let mut sec = Section {
+        title: "Michel accretion: kernel and neighbour number".into(),
+        ..Section::default()
+    };
+    let _ = writeln!(
+        sec.body,
+        "The Michel case at {} particles to t = {}M with the default spacing ratio, for each \
+         kernel (otherwise as below); neighbours are the mean number inside the support, \
+         4 pi (support eta)^3 / 3. The L1 figures are averaged over the snapshots at \
+         t >= {}M as in the spacing study. The inflow cases use the kernel of the lowest \
+         mean L1(n) + L1(u^r).\n\n\
+         | kernel | eta | neighbours | L1(n)/n at {}M | L1(u^r)/u^r at {}M | mean L1(n)/n | mean L1(u^r)/u^r | steps | wall (s) |\n|---|---|---|---|---|---|---|---|---|",
+        STUDY.0, STUDY.1, STUDY_FROM, STUDY.1, STUDY.1
+    );
+    let (ex, _) = exact(Case::Michel)?;
+    let mut best = f64::INFINITY;
+    let mut chosen = f64::NAN;
+    for (kind, eta, support) in KERNELS {
+        let mut scene = inflow_scene(Case::Michel, STUDY.0, STUDY.1, 0.0, None);
+        scene.kernel.kind = kind;
+        scene.kernel.eta = Some(eta);
+        let name = format!("michel_kernel_{}_{eta}", kind.name());
+        let out = run_scene(&ctx.runs, &name, &scene)?;
+        let (ln, lu, _) = errors(&out.last, &*ex);
+        let (mn, mu, _, _) = mean_errors(&out, STUDY_FROM, &*ex)?;
+        let ngb = 4.0 / 3.0 * std::f64::consts::PI * (support * eta).powi(3);
+        let _ = writeln!(
+            sec.body,
+            "| {} | {eta} | {ngb:.0} | {ln:.4} | {lu:.4} | {mn:.4} | {mu:.4} | {} | {:.1} |",
+            kind.name(),
+            out.summary.steps,
+            out.wall
+        );
+        best = best.min(mn + mu);
+        if kind == INFLOW_KERNEL.0 && eta.to_bits() == INFLOW_KERNEL.1.to_bits() {
+            chosen = mn + mu;
+        }
+    }
+    sec.checks.push(Check::new(
+        "mean L1(n) + L1(u^r) of the inflow cases' kernel over the study's best",
+        chosen / best,
+        Cmp::AtMost,
+        1.0 + 1e-12,
+        "the inflow cases use the study's best kernel (NaN if theirs is not among the kernels)",
     ));
     Ok(sec)
 }

@@ -58,6 +58,7 @@ pub(crate) fn all() -> Vec<Problem> {
         p("flrw", true, flrw::flrw),
         p("kerr_cloud_3d", true, kerr_cloud::kerr_cloud),
         p("michel_spacing", false, michel::michel_spacing),
+        p("michel_kernels", false, michel::michel_kernels),
         p("geodesic_inflow", false, michel::geodesic_inflow),
         p("michel", false, michel::michel),
         p("michel_spin", false, michel::michel_spin),
