@@ -2,6 +2,8 @@
 //! budget that closes, a bitwise restart across injections and accretions, and the scene keys'
 //! refusals.
 
+mod common;
+
 use grsph::exact::michel::Michel;
 use grsph::io::{Scene, Snapshot};
 use grsph::metric::{KerrSchild, Metric};
@@ -39,8 +41,9 @@ every = {t_end}
     )
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    std::env::temp_dir().join(format!("grsph-test-{}-m13-{name}", std::process::id()))
+/// A scratch folder for one test's run, removed when the test ends.
+fn tmp(name: &str) -> common::Scratch {
+    common::Scratch::new("grsph-test", &format!("m13-{name}"))
 }
 
 fn opts(dir: &std::path::Path, text: &str, max_steps: Option<u64>) -> RunOptions {
@@ -306,6 +309,5 @@ fn the_accretion_radius_may_lie_inside_the_horizon() {
             (0..last.len()).all(|a| last.n[a] > 0.0 && last.u[a] > 0.0),
             "spin {spin}: an unphysical state"
         );
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }
