@@ -663,11 +663,10 @@ pub(super) fn michel_spacing(ctx: &Ctx) -> Result<Section, String> {
             at_default = mn + mu;
         }
     }
-    sec.checks.push(Check::new(
+    sec.checks.push(chosen_is_best(
         "mean L1(n) + L1(u^r) at the default ratio over the study's best",
-        at_default / best,
-        Cmp::AtMost,
-        1.0 + 1e-12,
+        at_default,
+        best,
         "the default is the study's best ratio (NaN if the default is not among the ratios)",
     ));
     Ok(sec)
@@ -723,12 +722,16 @@ pub(super) fn michel_kernels(ctx: &Ctx) -> Result<Section, String> {
             chosen = mn + mu;
         }
     }
-    sec.checks.push(Check::new(
+    sec.checks.push(chosen_is_best(
         "mean L1(n) + L1(u^r) of the inflow cases' kernel over the study's best",
-        chosen / best,
-        Cmp::AtMost,
-        1.0 + 1e-12,
+        chosen,
+        best,
         "the inflow cases use the study's best kernel (NaN if theirs is not among the kernels)",
     ));
     Ok(sec)
+}
+
+/// A study's check: the chosen setting's figure over the best one's is 1 (to round-off).
+fn chosen_is_best(what: &str, chosen: f64, best: f64, reason: &str) -> Check {
+    Check::new(what, chosen / best, Cmp::AtMost, 1.0 + 1e-12, reason)
 }
