@@ -15,7 +15,7 @@ use grsph_kernel::{CubicSpline, Kernel, QuinticSpline};
 use grsph_metric::{KerrSchild, Metric, Minkowski};
 use grsph_neighbors::BoxDomain;
 use grsph_sph_gr::con2prim::prim2con;
-use grsph_sph_gr::{FullDissipation, IdealGas, Sph, SphParams, State};
+use grsph_sph_gr::{FullDissipation, IdealGas, PairLoop, Sph, SphParams, State};
 use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 
@@ -127,6 +127,11 @@ fn bench_config<M: Metric, K: Kernel>(
     });
     group.bench_function(format!("force/{label}"), |b| {
         b.iter(|| sys.pair_forces(black_box(&st), &mut out))
+    });
+    // The pair loop one pair at a time, as the reconstructed dissipation runs it: the lanes'
+    // gain over it.
+    group.bench_function(format!("force_scalar/{label}"), |b| {
+        b.iter(|| sys.pair_forces_using(PairLoop::Scalar, black_box(&st), &mut out))
     });
     group.bench_function(format!("full_rhs/{label}"), |b| {
         b.iter(|| sys.rhs(0.0, black_box(&st), &mut out).unwrap())

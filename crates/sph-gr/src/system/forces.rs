@@ -132,12 +132,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
 
     /// The pair loop in one-sided form: each particle sums over its own neighbours and writes
     /// only its own rates (parallel, no locks, the same for any thread count).
+    /// Without reconstruction it runs in lanes (`system/lanes.rs`), with it one pair at a time.
     pub fn pair_forces(&mut self, state: &State, out: &mut State) {
-        if self.reconstructing() {
-            self.pair_forces_with::<true>(state, out);
-        } else {
-            self.pair_forces_with::<false>(state, out);
-        }
+        self.pair_forces_using(PairLoop::Lanes, state, out);
     }
 
     pub(super) fn pair_forces_with<const R: bool>(&mut self, state: &State, out: &mut State) {

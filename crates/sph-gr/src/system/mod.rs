@@ -14,12 +14,14 @@ use std::marker::PhantomData;
 
 mod density;
 mod forces;
+mod lanes;
 mod layout;
 mod primitives;
 
 use density::*;
 use primitives::*;
 
+pub use lanes::{LANES, PairLoop};
 pub use layout::permute;
 pub(crate) use primitives::evaluate_at;
 pub use primitives::{Sym3, char_speeds};
@@ -58,6 +60,9 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     /// The time of the last density pass of [`Sph::rhs`]: `derived.n_comp` and
     /// `derived.dn_dt` belong to it ([`Sph::drift_rates`] extrapolates from it).
     pub density_time: f64,
+    /// The pair loop's packed neighbour records (`system/lanes.rs`).
+    pack: Work<[f64; lanes::RECORD]>,
+    pack_xh: Work<[f64; 4]>,
     order: Work<(u64, u32)>,
     perm: Work<u32>,
     permute_tmp: Work<f64>,
@@ -139,6 +144,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             drift_work: Work::default(),
             finish_work: State::default(),
             density_time: 0.0,
+            pack: Work::default(),
+            pack_xh: Work::default(),
             order: Work::default(),
             perm: Work::default(),
             permute_tmp: Work::default(),

@@ -254,7 +254,7 @@ impl Sym3 {
     }
 
     /// The quadratic form M^ij xi_i xi_j.
-    #[inline]
+    #[inline(always)]
     pub fn quad(&self, xi: &[f64; 3]) -> f64 {
         let g = &self.0;
         g[0] * xi[0] * xi[0]
@@ -283,6 +283,7 @@ pub(super) struct PrimOut {
 /// taken from the Lorentz factor W (exact at W >> 1):
 /// lambda_+- = alpha / (1 - V^2 c^2) (V_xi (1 - c^2) +- c sqrt((1 - V^2)(gamma^xixi (1 - V^2 c^2)
 ///             - V_xi^2 (1 - c^2)))) - beta_xi.
+#[inline(always)]
 pub fn char_speeds(
     alpha: f64,
     beta_up: &[f64; 3],

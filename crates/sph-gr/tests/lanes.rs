@@ -1,0 +1,241 @@
+//! The pair loop in lanes (`system/lanes.rs`) against the scalar loop, one pair at a time:
+//! equal to round-off on every kernel, metric and dissipation model; bitwise equal between the
+//! machine's widest instruction set and the portable baseline; bitwise independent of the
+//! thread count.
+
+use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, Wendland, WendlandOrder};
+use grsph_metric::{KerrSchild, Metric, Minkowski};
+use grsph_neighbors::BoxDomain;
+use grsph_sph_gr::con2prim::prim2con;
+use grsph_sph_gr::{Dissipation, DissipationModel, IdealGas, PairLoop, Sph, SphParams, State};
+use rand::{RngExt, SeedableRng};
+
+/// A jittered cubic lattice of side^3 particles in a periodic unit box at `origin` (3D) or
+/// its first row (1D), with random velocities up to about 0.4 c, a random viscosity
+/// parameter and a pressure that varies by a factor of 2: every pair term is active
+/// somewhere (approaching and receding pairs, conduction).
+fn setup<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
+    metric: M,
+    kernel: K,
+    side: usize,
+    eta: f64,
+    origin: f64,
+    periodic: bool,
+) -> (Sph<M, K, IdealGas, Dm, D>, State) {
+    let n = side.pow(D as u32);
+    let dx = 1.0 / side as f64;
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+    let mut st = State::zeros(n);
+    for a in 0..n {
+        let mut rest = a;
+        for c in 0..D {
+            let idx = rest % side;
+            rest /= side;
+            st.x[c][a] = origin + (idx as f64 + 0.5 + 0.3 * (rng.random::<f64>() - 0.5)) * dx;
+        }
+    }
+    let eos = IdealGas { gamma: 5.0 / 3.0 };
+    let dom = BoxDomain::new([origin; D], [origin + 1.0; D], [periodic; D]);
+    let nu = (0..n)
+        .map(|_| (1.0 + 0.2 * rng.random::<f64>()) / n as f64)
+        .collect();
+    let params = SphParams {
+        eta,
+        ..SphParams::default()
+    };
+    let mut sys = Sph::new(metric, kernel, eos, params, dom, nu, eta * dx).unwrap();
+    sys.density(&st).unwrap();
+    for a in 0..n {
+        let split = sys.metric.split(&[0.0, st.x[0][a], st.x[1][a], st.x[2][a]]);
+        let mut vel = [0.0; 3];
+        for v in vel.iter_mut().take(D) {
+            *v = 0.45 * (rng.random::<f64>() - 0.5);
+        }
+        let u = 1.0 + rng.random::<f64>();
+        let c = prim2con(&eos, &split, vel, sys.derived.n_comp[a], u);
+        for k in 0..3 {
+            st.s_dn[k][a] = c.s_dn[k];
+        }
+        st.e[a] = c.e;
+        st.alpha_av[a] = 0.1 + rng.random::<f64>();
+    }
+    let mut out = State::zeros(n);
+    sys.rhs(0.0, &st, &mut out).unwrap();
+    (sys, st)
+}
+
+/// The pair terms alone (no gravity sources) by one implementation, with dN/dt.
+fn pair_sums<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
+    sys: &mut Sph<M, K, IdealGas, Dm, D>,
+    st: &State,
+    kind: PairLoop,
+) -> (State, Vec<f64>) {
+    let mut out = State::zeros(st.len());
+    sys.pair_forces_using(kind, st, &mut out);
+    (out, sys.derived.dn_dt.clone())
+}
+
+fn check<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
+    label: &str,
+    metric: M,
+    kernel: K,
+    side: usize,
+    eta: f64,
+    origin: f64,
+    periodic: bool,
+) {
+    let (mut sys, st) = setup::<M, K, Dm, D>(metric, kernel, side, eta, origin, periodic);
+    let n = st.len();
+    let (scalar, dn_scalar) = pair_sums(&mut sys, &st, PairLoop::Scalar);
+    let (lanes, dn_lanes) = pair_sums(&mut sys, &st, PairLoop::Lanes);
+    let (portable, dn_portable) = pair_sums(&mut sys, &st, PairLoop::LanesPortable);
+    // The same IEEE operations in every lane and the same order of partial sums: bitwise.
+    for (x, y) in lanes.arrays().into_iter().zip(portable.arrays()) {
+        assert!(
+            x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()),
+            "{label}: widest and portable lanes differ"
+        );
+    }
+    assert!(
+        dn_lanes
+            .iter()
+            .zip(&dn_portable)
+            .all(|(p, q)| p.to_bits() == q.to_bits())
+    );
+    // Against the scalar loop: each pair's terms are the same, only the order of the sum over
+    // the neighbours differs, so the difference is bounded by (terms) eps sum |terms|.
+    let mut worst = 0.0f64;
+    let mut nonzero = 0;
+    for a in 0..n {
+        let list = sys.neighbors.neighbors(a);
+        let (mut abs_s, mut abs_e, mut abs_n) = ([0.0f64; 3], 0.0f64, 0.0f64);
+        for &b in list {
+            let b = b as usize;
+            let t = sys.pair(&st, a, b);
+            for k in 0..3 {
+                abs_s[k] += (sys.nu[b] * t.x * t.e_ab[k]).abs();
+            }
+            abs_e += (sys.nu[b] * t.y).abs();
+            abs_n += (sys.nu[b] * t.dn_a).abs();
+        }
+        let bound = |abs: f64| list.len() as f64 * f64::EPSILON * abs;
+        let mut pairs = vec![
+            (lanes.e[a], scalar.e[a], abs_e),
+            (dn_lanes[a], dn_scalar[a], abs_n),
+        ];
+        for k in 0..3 {
+            pairs.push((lanes.s_dn[k][a], scalar.s_dn[k][a], abs_s[k]));
+        }
+        for (x, y, abs) in pairs {
+            assert!(
+                (x - y).abs() <= bound(abs),
+                "{label}: particle {a}: lanes {x:e}, scalar {y:e}, sum of |terms| {abs:e}"
+            );
+            if abs > 0.0 {
+                worst = worst.max((x - y).abs() / (f64::EPSILON * abs));
+                nonzero += 1;
+            }
+        }
+    }
+    assert!(nonzero > n, "{label}: too few active sums to compare");
+    eprintln!("{label}: {n} particles, largest difference {worst:.2} eps x sum |terms|");
+}
+
+#[test]
+fn lanes_equal_the_scalar_loop_m6_3d_minkowski() {
+    check::<_, _, Dissipation<true, true>, 3>(
+        "M6 3D Minkowski full",
+        Minkowski,
+        QuinticSpline,
+        12,
+        1.0,
+        0.0,
+        true,
+    );
+    check::<_, _, Dissipation<false, false>, 3>(
+        "M6 3D Minkowski ideal",
+        Minkowski,
+        QuinticSpline,
+        12,
+        1.0,
+        0.0,
+        true,
+    );
+}
+
+#[test]
+fn lanes_equal_the_scalar_loop_kerr_schild() {
+    let ks = KerrSchild::new(1.0, 0.9).unwrap();
+    check::<_, _, Dissipation<true, false>, 3>(
+        "M4 3D Kerr-Schild viscosity",
+        ks,
+        CubicSpline,
+        12,
+        1.2,
+        19.5,
+        false,
+    );
+    check::<_, _, Dissipation<false, true>, 3>(
+        "WendlandC4 3D Kerr-Schild conductivity",
+        ks,
+        Wendland::new(WendlandOrder::C4),
+        12,
+        1.5,
+        19.5,
+        false,
+    );
+}
+
+#[test]
+fn lanes_equal_the_scalar_loop_1d_2d() {
+    check::<_, _, Dissipation<true, true>, 1>(
+        "M6 1D Minkowski full",
+        Minkowski,
+        QuinticSpline,
+        200,
+        1.2,
+        0.0,
+        true,
+    );
+    check::<_, _, Dissipation<true, true>, 2>(
+        "M4 2D Minkowski full",
+        Minkowski,
+        CubicSpline,
+        30,
+        1.2,
+        0.0,
+        true,
+    );
+}
+
+#[test]
+fn lanes_do_not_depend_on_the_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let (mut sys, st) = setup::<_, _, Dissipation<true, true>, 3>(
+                Minkowski,
+                QuinticSpline,
+                10,
+                1.0,
+                0.0,
+                true,
+            );
+            pair_sums(&mut sys, &st, PairLoop::Lanes)
+        })
+    };
+    let (one, dn_one) = run(1);
+    let (two, dn_two) = run(2);
+    for (x, y) in one.arrays().into_iter().zip(two.arrays()) {
+        assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
+    }
+    assert!(
+        dn_one
+            .iter()
+            .zip(&dn_two)
+            .all(|(p, q)| p.to_bits() == q.to_bits())
+    );
+}
