@@ -368,7 +368,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     }
 
     /// The one-sided pair loop in lanes (no reconstruction): as
-    /// [`Sph::pair_forces_with::<false>`], block by block.
+    /// the scalar one-sided loop (`pair_forces_with::<false>`), block by block.
     pub(super) fn pair_forces_lanes(&mut self, state: &State, out: &mut State, portable: bool) {
         count_pair_loop::<Dm>();
         let n = self.len();
