@@ -77,14 +77,8 @@ fn pair_sums<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
 
 fn check<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
     label: &str,
-    metric: M,
-    kernel: K,
-    side: usize,
-    eta: f64,
-    origin: f64,
-    periodic: bool,
+    (mut sys, st): (Sph<M, K, IdealGas, Dm, D>, State),
 ) {
-    let (mut sys, st) = setup::<M, K, Dm, D>(metric, kernel, side, eta, origin, periodic);
     let n = st.len();
     let (scalar, dn_scalar) = pair_sums(&mut sys, &st, PairLoop::Scalar);
     let (lanes, dn_lanes) = pair_sums(&mut sys, &st, PairLoop::Lanes);
@@ -143,68 +137,45 @@ fn check<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
 
 #[test]
 fn lanes_equal_the_scalar_loop_m6_3d_minkowski() {
-    check::<_, _, Dissipation<true, true>, 3>(
+    check(
         "M6 3D Minkowski full",
-        Minkowski,
-        QuinticSpline,
-        12,
-        1.0,
-        0.0,
-        true,
+        setup::<_, _, Dissipation<true, true>, 3>(Minkowski, QuinticSpline, 12, 1.0, 0.0, true),
     );
-    check::<_, _, Dissipation<false, false>, 3>(
+    check(
         "M6 3D Minkowski ideal",
-        Minkowski,
-        QuinticSpline,
-        12,
-        1.0,
-        0.0,
-        true,
+        setup::<_, _, Dissipation<false, false>, 3>(Minkowski, QuinticSpline, 12, 1.0, 0.0, true),
     );
 }
 
 #[test]
 fn lanes_equal_the_scalar_loop_kerr_schild() {
     let ks = KerrSchild::new(1.0, 0.9).unwrap();
-    check::<_, _, Dissipation<true, false>, 3>(
+    check(
         "M4 3D Kerr-Schild viscosity",
-        ks,
-        CubicSpline,
-        12,
-        1.2,
-        19.5,
-        false,
+        setup::<_, _, Dissipation<true, false>, 3>(ks, CubicSpline, 12, 1.2, 19.5, false),
     );
-    check::<_, _, Dissipation<false, true>, 3>(
+    check(
         "WendlandC4 3D Kerr-Schild conductivity",
-        ks,
-        Wendland::new(WendlandOrder::C4),
-        12,
-        1.5,
-        19.5,
-        false,
+        setup::<_, _, Dissipation<false, true>, 3>(
+            ks,
+            Wendland::new(WendlandOrder::C4),
+            12,
+            1.5,
+            19.5,
+            false,
+        ),
     );
 }
 
 #[test]
 fn lanes_equal_the_scalar_loop_1d_2d() {
-    check::<_, _, Dissipation<true, true>, 1>(
+    check(
         "M6 1D Minkowski full",
-        Minkowski,
-        QuinticSpline,
-        200,
-        1.2,
-        0.0,
-        true,
+        setup::<_, _, Dissipation<true, true>, 1>(Minkowski, QuinticSpline, 200, 1.2, 0.0, true),
     );
-    check::<_, _, Dissipation<true, true>, 2>(
+    check(
         "M4 2D Minkowski full",
-        Minkowski,
-        CubicSpline,
-        30,
-        1.2,
-        0.0,
-        true,
+        setup::<_, _, Dissipation<true, true>, 2>(Minkowski, CubicSpline, 30, 1.2, 0.0, true),
     );
 }
 

@@ -141,6 +141,30 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if R {
             self.assert_slopes();
         }
+        self.one_sided(out, |this, a| {
+            let (mut ds, mut de, mut dn) = ([0.0; 3], 0.0, 0.0);
+            for &b in this.neighbors.neighbors(a) {
+                let b = b as usize;
+                let t = this.pair_with::<R>(state, a, b);
+                let nu_b = this.nu[b];
+                for k in 0..3 {
+                    ds[k] += nu_b * t.x * t.e_ab[k];
+                }
+                de += nu_b * t.y;
+                dn += nu_b * t.dn_a;
+            }
+            (ds, de, dn)
+        });
+    }
+
+    /// The frame of a one-sided pair loop: `sums(self, a)` gives particle a's pair sums
+    /// (dS_i, de, dN/dt), which are added to `out` (dN/dt stored), in parallel over the
+    /// particles that are not held. A held particle's S and e do not change (the gravity
+    /// sources that `primitives` wrote are dropped too), so it gets zero rates.
+    pub(super) fn one_sided<F>(&mut self, out: &mut State, sums: F)
+    where
+        F: Fn(&Self, usize) -> ([f64; 3], f64, f64) + Sync,
+    {
         count_pair_loop::<Dm>();
         let n = self.len();
         out.resize(n);
@@ -159,22 +183,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             .enumerate()
             .for_each(|(a, (s0, s1, s2, e, dn_a))| {
                 if this.is_held(a) {
-                    // A held particle's S and e do not change (the gravity sources that
-                    // `primitives` wrote are dropped too); nothing to sum.
                     (*s0, *s1, *s2, *e, *dn_a) = (0.0, 0.0, 0.0, 0.0, 0.0);
                     return;
                 }
-                let (mut ds, mut de, mut dn) = ([0.0; 3], 0.0, 0.0);
-                for &b in this.neighbors.neighbors(a) {
-                    let b = b as usize;
-                    let t = this.pair_with::<R>(state, a, b);
-                    let nu_b = this.nu[b];
-                    for k in 0..3 {
-                        ds[k] += nu_b * t.x * t.e_ab[k];
-                    }
-                    de += nu_b * t.y;
-                    dn += nu_b * t.dn_a;
-                }
+                let (ds, de, dn) = sums(this, a);
                 *s0 += ds[0];
                 *s1 += ds[1];
                 *s2 += ds[2];

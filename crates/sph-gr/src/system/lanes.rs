@@ -26,7 +26,6 @@
 //!
 //! The reconstructed dissipation keeps the scalar loop.
 
-use super::forces::count_pair_loop;
 use super::*;
 
 /// Neighbours per block: eight f64 fill one AVX-512 register (two AVX2 registers).
@@ -370,16 +369,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The one-sided pair loop in lanes (no reconstruction): as
     /// the scalar one-sided loop (`pair_forces_with::<false>`), block by block.
     pub(super) fn pair_forces_lanes(&mut self, state: &State, out: &mut State, portable: bool) {
-        count_pair_loop::<Dm>();
-        let n = self.len();
-        out.resize(n);
-        let mut dn_dt = std::mem::take(&mut self.derived.dn_dt);
-        dn_dt.resize(n, 0.0);
         let arch = if portable {
             pulp::Arch::Scalar
         } else {
             pulp::Arch::new()
         };
+        let n = self.len();
         let mut pack = std::mem::take(&mut self.pack.0);
         pack.resize(n, [0.0; RECORD]);
         pack.par_iter_mut()
@@ -389,36 +384,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let mut xh = std::mem::take(&mut self.pack_xh.0);
         xh.clear();
         xh.extend(pack.iter().map(|r| [r[X], r[X + 1], r[X + 2], r[H]]));
-        let this = &*self;
         let (pack_ref, xh_ref) = (&pack[..], &xh[..]);
-        let [s0, s1, s2] = &mut out.s_dn;
-        (
-            s0.par_iter_mut(),
-            s1.par_iter_mut(),
-            s2.par_iter_mut(),
-            out.e.par_iter_mut(),
-            dn_dt.par_iter_mut(),
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(a, (s0, s1, s2, e, dn_a))| {
-                if this.is_held(a) {
-                    (*s0, *s1, *s2, *e, *dn_a) = (0.0, 0.0, 0.0, 0.0, 0.0);
-                    return;
-                }
-                let (ds, de, dn) = arch.dispatch(Block {
-                    sys: this,
-                    pack: pack_ref,
-                    xh: xh_ref,
-                    a,
-                });
-                *s0 += ds[0];
-                *s1 += ds[1];
-                *s2 += ds[2];
-                *e += de;
-                *dn_a = dn;
-            });
-        self.derived.dn_dt = dn_dt;
+        self.one_sided(out, |this, a| {
+            arch.dispatch(Block {
+                sys: this,
+                pack: pack_ref,
+                xh: xh_ref,
+                a,
+            })
+        });
         self.pack.0 = pack;
         self.pack_xh.0 = xh;
     }
