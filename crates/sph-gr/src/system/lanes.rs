@@ -133,6 +133,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         rec[N_COMP] = d.n_comp[a];
         rec[OMEGA] = d.omega[a];
         if Dm::VISCOSITY {
+            debug_assert!(
+                !M::IS_FLAT || trivial_split(d, a),
+                "a flat metric with lapse {} and shift {:?}: the pair loop's flat shortcut needs \
+                 lapse 1 and zero shift",
+                d.lapse[a],
+                [d.shift[0][a], d.shift[1][a], d.shift[2][a]]
+            );
             for k in 0..3 {
                 rec[S + k] = state.s_dn[k][a];
                 rec[VEL + k] = d.vel_up[k][a];
@@ -429,4 +436,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> pulp::W
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
         self.sys.pair_sums_lanes(self.pack, self.xh, self.a)
     }
+}
+
+/// Lapse 1, zero shift and V = v at particle `a`: the flat-metric shortcut of `pair_block` (V = v,
+/// every particle with a's gamma^ij and shift) holds for Minkowski in Cartesian coordinates, the
+/// one flat metric. Exact comparisons: the components are constants.
+#[allow(clippy::float_cmp)]
+fn trivial_split(d: &Derived, a: usize) -> bool {
+    d.lapse[a] == 1.0 && (0..3).all(|k| d.shift[k][a] == 0.0 && d.vel_up[k][a] == d.v_up[k][a])
 }
