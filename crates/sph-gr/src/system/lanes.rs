@@ -74,7 +74,8 @@ const OMEGA: usize = 35;
 /// Doubles per packed particle.
 pub(super) const RECORD: usize = 36;
 
-/// The characteristic speeds of [`char_speeds`] along a unit vector e, rearranged so that all
+/// The characteristic speeds of [`char_speeds`] (Banyuls et al. 1997; Font 2008, eq. 42;
+/// docs/equations.md section 3.6) along a unit vector e, rearranged so that all
 /// that depends on the particle alone is computed once per particle: with
 /// A = alpha / (1 - V^2 c^2), k1 = (1 - V^2)(1 - V^2 c^2), k2 = (1 - V^2)(1 - c^2),
 /// lambda_+- = A ((1 - c^2) V_e +- c sqrt(k1 gamma^ee - k2 V_e^2)) - beta_e, and since the
