@@ -154,7 +154,7 @@ impl<M: Metric> Simulation for DustSim<'_, M> {
         Ok(false)
     }
 
-    fn guesses(&self) -> (Vec<f64>, Vec<f64>) {
+    fn guesses(&self, _t: f64) -> (Vec<f64>, Vec<f64>) {
         // Dust has no solver guesses; checkpoints carry zeros so that they stay restartable.
         (vec![0.0; self.count], vec![0.0; self.count])
     }

@@ -195,6 +195,7 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
     if let Some((h, p)) = start.guesses {
         sys.derived.h = h;
         sys.derived.p_guess = p;
+        sys.forget_h_rates();
     }
     let from = LoopStart {
         t: start.t,
@@ -251,6 +252,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> grsph_i
 {
     type Error = grsph_sph_gr::SphError;
     fn eval(&mut self, t: f64, y: &State, dydt: &mut State) -> Result<(), Self::Error> {
+        // The guesses recorded are the ones the evaluation starts from, after the prediction.
+        self.sys.predict_h(t);
         self.mem.h_before.clone_from(&self.sys.derived.h);
         self.mem.p_before.clone_from(&self.sys.derived.p_guess);
         self.mem.evaluated.clone_from(y);
@@ -343,6 +346,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
         }
         self.sys.derived.h = r.h_guess;
         self.sys.derived.p_guess = r.p_guess;
+        // The recorded guesses were already predicted: no second prediction on top.
+        self.sys.forget_h_rates();
         let mut f = Kdk {
             sys: &mut self.sys,
             mem: &mut self.leapfrog,
@@ -366,8 +371,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
         })
     }
 
-    fn guesses(&self) -> (Vec<f64>, Vec<f64>) {
-        (self.sys.derived.h.clone(), self.sys.derived.p_guess.clone())
+    fn guesses(&self, t: f64) -> (Vec<f64>, Vec<f64>) {
+        // The h guesses as the evaluation at t will predict them: a restart then starts
+        // its first evaluation from these, with no rates to predict from.
+        (self.sys.predicted_h(t), self.sys.derived.p_guess.clone())
     }
 
     fn snapshot(&self, st: &State, _nu: &[f64], ids: &[u64]) -> Snapshot {

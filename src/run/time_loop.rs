@@ -39,9 +39,9 @@ pub(super) trait Simulation {
     fn replay(&self) -> Option<grsph_io::LeapfrogReplay> {
         None
     }
-    /// The solvers' starting guesses (h, pressure) that a checkpoint stores so that a restart
-    /// continues bit for bit.
-    fn guesses(&self) -> (Vec<f64>, Vec<f64>);
+    /// The solvers' starting guesses (h, pressure) for an evaluation at `t`, which a
+    /// checkpoint stores so that a restart continues bit for bit.
+    fn guesses(&self, t: f64) -> (Vec<f64>, Vec<f64>);
     /// The particle fields of a snapshot of `st` (the loop adds time, step, ids and the
     /// scene); `nu` holds the baryon numbers and `ids` the particle ids.
     fn snapshot(&self, st: &State, nu: &[f64], ids: &[u64]) -> Snapshot;
@@ -154,7 +154,7 @@ pub(super) fn time_loop(
         // The solver's starting guesses are needed only for a checkpoint, and must be taken
         // before this step's right-hand side changes them.
         let saved_guesses = if checkpoint_now {
-            Some(sim.guesses())
+            Some(sim.guesses(t))
         } else {
             None
         };

@@ -1,6 +1,6 @@
 //! A profiling harness (not a benchmark): SSP-RK3 steps of 97,336 particles in a periodic 3D
 //! box on Minkowski, M6 kernel (about 113 neighbours), full dissipation, random velocities.
-//! Prints the time per particle-step and the candidate-list rebuilds. Profile with e.g.
+//! Prints the time per particle-step, the candidate-list rebuilds and the h-N iterations. Profile with e.g.
 //! `cargo build --profile bench -p grsph-sph-gr --example profile_step` and
 //! `RAYON_NUM_THREADS=1 perf record -g target/release/examples/profile_step`.
 
@@ -86,7 +86,7 @@ fn main() {
     let mut ws = Workspace::new(&st);
     let mut t = 0.0;
     sys.rhs(t, &st, &mut out).expect("rhs");
-    let r0 = grsph_sph_gr::passes::counts().neighbour_rebuilds;
+    let c0 = grsph_sph_gr::passes::counts();
     let start = Instant::now();
     for _ in 0..steps {
         sys.rhs(t, &st, &mut out).expect("rhs");
@@ -96,9 +96,14 @@ fn main() {
         t += dt;
     }
     let el = start.elapsed().as_secs_f64();
-    let rebuilds = grsph_sph_gr::passes::counts().neighbour_rebuilds - r0;
+    let c1 = grsph_sph_gr::passes::counts();
+    let rebuilds = c1.neighbour_rebuilds - c0.neighbour_rebuilds;
+    let solves = c1.h_solves - c0.h_solves;
     eprintln!(
-        "{n} particles, {steps} steps: {:.2} us per particle-step, {rebuilds} rebuilds",
-        el / (n * steps) as f64 * 1e6
+        "{n} particles, {steps} steps: {:.2} us per particle-step, {rebuilds} rebuilds, \
+         {:.2} h-N solves per particle-step, {:.2} iterations per solve",
+        el / (n * steps) as f64 * 1e6,
+        solves as f64 / (n * steps) as f64,
+        (c1.h_iterations - c0.h_iterations) as f64 / solves as f64
     );
 }

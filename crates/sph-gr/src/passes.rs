@@ -27,12 +27,17 @@ pub struct PassCounts {
     pub neighbour_rebuilds: u64,
     /// Gradient passes for the reconstructed dissipation (`Sph::gradients`).
     pub gradients: u64,
+    /// Particles whose h-N iteration ran (per particle, unlike the others): one per particle
+    /// per density pass, plus the re-solves after a rebuild the iteration asked for.
+    pub h_solves: u64,
+    /// Newton(-bisection) iterations of those solves, each one kernel sum.
+    pub h_iterations: u64,
 }
 
 thread_local! {
     static COUNTS: Cell<PassCounts> = const { Cell::new(PassCounts {
         density: 0, pair_loop: 0, gravity: 0, dtg: 0, viscosity: 0, conductivity: 0, geodesic: 0,
-        neighbour_rebuilds: 0, gradients: 0,
+        neighbour_rebuilds: 0, gradients: 0, h_solves: 0, h_iterations: 0,
     }) };
 }
 

@@ -30,7 +30,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
         crate::passes::bump(|c| c.density += 1);
         let mut work = std::mem::take(&mut self.h_work.0);
-        work.resize(n, HSolution::default());
+        work.clear();
+        work.extend(self.derived.h.iter().map(|&h| HSolution::start(h)));
         let result = self.density_into(&mut work);
         self.h_work.0 = work;
         result
@@ -51,16 +52,33 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             }
             let d_max = self.cache.max_displacement(&self.points, &self.domain);
             let this = &*self;
-            work.par_iter_mut()
-                .enumerate()
-                .for_each(|(a, slot)| *slot = this.solve_h(a, d_max));
+            // After a rebuild that some particles asked for, the others keep their roots: a
+            // converged iteration's sums ran over its exact support sets, so solving it again
+            // on the new lists would only repeat it, bit for bit. The ones that asked start
+            // again from their own first guess, so that every particle's iterates (and root)
+            // are the same whenever the lists happen to be rebuilt.
+            work.par_iter_mut().enumerate().for_each(|(a, slot)| {
+                if slot.status == HStatus::Converged {
+                    slot.iterations = 0;
+                } else {
+                    *slot = this.solve_h(a, d_max, slot.guess);
+                }
+            });
+            let (solves, iterations) = work
+                .iter()
+                .filter(|s| s.iterations > 0)
+                .fold((0, 0), |(s, i), sol| (s + 1, i + u64::from(sol.iterations)));
+            crate::passes::bump(|c| {
+                c.h_solves += solves;
+                c.h_iterations += iterations;
+            });
             // Grow the reach of the particles whose iteration left their lists, or whose lists
             // no longer cover R h_a after the displacement.
             let mut grow = false;
             for (a, sol) in work.iter().enumerate() {
                 match sol.status {
                     HStatus::Converged => {}
-                    HStatus::NeedReach => grow = true,
+                    HStatus::NeedReach | HStatus::Pending => grow = true,
                     HStatus::NoRoot => {
                         return Err(SphError::Density {
                             particle: a,
@@ -169,19 +187,25 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// self-contribution, checked in `new`) and F > 0 for h large enough, so a root exists.
     /// The sums run over the cached candidates; a root beyond their reach
     /// (R h + 2 d_max > C_a) asks for a rebuild.
-    pub(super) fn solve_h(&self, a: usize, d_max: f64) -> HSolution {
-        SCRATCH.with_borrow_mut(|scratch| self.solve_h_with(a, d_max, scratch))
+    pub(super) fn solve_h(&self, a: usize, d_max: f64, guess: f64) -> HSolution {
+        SCRATCH.with_borrow_mut(|scratch| self.solve_h_with(a, d_max, guess, scratch))
     }
 
-    pub(super) fn solve_h_with(&self, a: usize, d_max: f64, sc: &mut HScratch) -> HSolution {
+    pub(super) fn solve_h_with(
+        &self,
+        a: usize,
+        d_max: f64,
+        guess: f64,
+        sc: &mut HScratch,
+    ) -> HSolution {
         let support = K::SUPPORT;
         let nu_a = self.nu[a];
         let eta_d = self.params.eta.powi(D as i32);
-        let mut h = self.derived.h[a];
+        let mut h = guess;
         // h may reach h_limit before the lists stop covering its support.
         let h_limit = (self.cache.reach[a] - 2.0 * d_max) / support;
         if !(h <= h_limit) {
-            return HSolution::need_reach(h);
+            return HSolution::need_reach(h, guess);
         }
         // Distances to the candidates, in list order, for those that can matter: the self term
         // and b within the reach that remains valid.
@@ -210,7 +234,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             sc.nu.push(nu_a);
         }
         let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
-        for _ in 0..500 {
+        for iteration in 1..=500 {
             let (nsum, dnsum) = self.kernel_sums(sc, h);
             let target = nu_a * eta_d / h.powi(D as i32);
             let f = nsum - target;
@@ -245,6 +269,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     h,
                     n_comp: nsum,
                     omega,
+                    guess,
+                    iterations: iteration,
                     status: HStatus::Converged,
                 };
             }
@@ -252,11 +278,16 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             // Every iterate's sums must be complete, or the path (and so the root found)
             // would depend on the lists.
             if h > h_limit {
-                return HSolution::need_reach(h);
+                return HSolution {
+                    iterations: iteration,
+                    ..HSolution::need_reach(h, guess)
+                };
             }
         }
         HSolution {
             h,
+            guess,
+            iterations: 500,
             status: HStatus::NoRoot,
             ..HSolution::default()
         }
@@ -311,16 +342,32 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
 /// One particle's h-N iteration.
 #[derive(Clone, Copy, Debug, Default)]
 pub(super) struct HSolution {
+    /// The root, or where the iteration stopped.
     h: f64,
     n_comp: f64,
     omega: f64,
+    /// The first guess the iteration started from.
+    guess: f64,
+    /// Iterations made (0 for a solution kept from an earlier attempt).
+    iterations: u32,
     status: HStatus,
 }
 
 impl HSolution {
-    fn need_reach(h: f64) -> Self {
+    /// Not solved yet: to start from `guess`.
+    fn start(guess: f64) -> Self {
+        Self {
+            h: guess,
+            guess,
+            status: HStatus::Pending,
+            ..Self::default()
+        }
+    }
+
+    fn need_reach(h: f64, guess: f64) -> Self {
         Self {
             h,
+            guess,
             status: HStatus::NeedReach,
             ..Self::default()
         }
@@ -332,6 +379,8 @@ impl HSolution {
 pub(super) enum HStatus {
     #[default]
     Converged,
+    /// Not solved yet in this evaluation.
+    Pending,
     /// h left the reach of the candidate lists: rebuild them (with this h).
     NeedReach,
     /// No root was bracketed.

@@ -47,6 +47,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         compact(&mut self.nu);
         compact(&mut self.derived.h);
         compact(&mut self.derived.p_guess);
+        // The density rates that predict the next guesses follow their particles; the new
+        // ones start from their own guess.
+        let rates = &mut self.h_rates;
+        if rates.rate.len() == n {
+            compact(&mut rates.rate);
+            rates.rate.extend(std::iter::repeat_n(0.0, add.len()));
+        } else {
+            rates.time = None;
+        }
         if !self.held.is_empty() {
             let mut w = 0;
             for a in 0..n {
@@ -138,6 +147,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         permute_with(perm, &mut self.nu, tmp);
         permute_with(perm, &mut self.derived.h, tmp);
         permute_with(perm, &mut self.derived.p_guess, tmp);
+        if self.h_rates.rate.len() == n {
+            permute_with(perm, &mut self.h_rates.rate, tmp);
+        } else {
+            self.h_rates.time = None;
+        }
         if !self.held.is_empty() {
             permute(perm, &mut self.held);
         }

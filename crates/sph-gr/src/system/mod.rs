@@ -60,6 +60,9 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     /// The time of the last density pass of [`Sph::rhs`]: `derived.n_comp` and
     /// `derived.dn_dt` belong to it ([`Sph::drift_rates`] extrapolates from it).
     pub density_time: f64,
+    /// The rates d ln N / dt of the last [`Sph::rhs`] and its time, from which the next one
+    /// predicts its smoothing-length guesses (see [`Sph::predicted_h`]).
+    h_rates: HRates,
     /// The pair loop's packed neighbour records (`system/lanes.rs`).
     pack: Work<[f64; lanes::RECORD]>,
     pack_xh: Work<[f64; 4]>,
@@ -144,6 +147,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             drift_work: Work::default(),
             finish_work: State::default(),
             density_time: 0.0,
+            h_rates: HRates::default(),
             pack: Work::default(),
             pack_xh: Work::default(),
             order: Work::default(),
@@ -221,7 +225,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     ///
     /// A caller composing the passes itself must keep the order: run in another, they give
     /// wrong rates without an error (the pair loop panics only for a missing slope pass).
+    ///
+    /// The h-N iteration starts from the smoothing lengths predicted from the last call
+    /// ([`Sph::predict_h`]); results depend on that guess only within `h_tol`.
     pub fn rhs(&mut self, t: f64, state: &State, out: &mut State) -> Result<(), SphError> {
+        self.predict_h(t);
         self.density(state)?;
         self.density_time = t;
         self.primitives(t, state, out)?;
@@ -230,7 +238,46 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
         self.pair_forces(state, out);
         self.finish_rates(state, out);
+        self.record_h_rates(t);
         Ok(())
+    }
+
+    /// The smoothing lengths the next [`Sph::rhs`], at time `t`, will start its h-N iteration
+    /// from: `derived.h` carried to `t` along the last evaluation's density rate,
+    /// h exp(-(t - t_N) (dN/dt) / (D N)) (eq. 15, h proportional to N^(-1/D), at a constant
+    /// d ln N / dt, with dN/dt the pair loop's eq. 19). Without a last evaluation (a new system, a
+    /// restart, guesses set by hand after [`Sph::forget_h_rates`]) they are `derived.h`
+    /// itself. A checkpoint stores these, so that a restart starts from the same guesses.
+    pub fn predicted_h(&self, t: f64) -> Vec<f64> {
+        let mut h = self.derived.h.clone();
+        self.h_rates.apply::<D>(t, &mut h);
+        h
+    }
+
+    /// Replaces `derived.h` by [`Sph::predicted_h`] for `t` and forgets the rates, so that a
+    /// second call (or the [`Sph::rhs`] that follows) changes nothing.
+    pub fn predict_h(&mut self, t: f64) {
+        let rates = std::mem::take(&mut self.h_rates);
+        rates.apply::<D>(t, &mut self.derived.h);
+        self.h_rates = HRates {
+            rate: rates.rate,
+            time: None,
+        };
+    }
+
+    /// Forgets the last evaluation's density rates: the next [`Sph::rhs`] starts from
+    /// `derived.h` as it stands. For callers that set the guesses themselves (restarts).
+    pub fn forget_h_rates(&mut self) {
+        self.h_rates.time = None;
+    }
+
+    fn record_h_rates(&mut self, t: f64) {
+        let d = &self.derived;
+        let r = &mut self.h_rates;
+        r.rate.clear();
+        r.rate
+            .extend(d.dn_dt.iter().zip(&d.n_comp).map(|(&dn, &nc)| dn / nc));
+        r.time = (r.rate.len() == self.nu.len()).then_some(t);
     }
 
     /// The time step allowed by `control` after a right-hand-side evaluation that produced
@@ -283,6 +330,35 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
         let r = self.primitives(t, y, &mut scratch);
         self.finish_work = scratch;
         r
+    }
+}
+
+/// The density rates of the last evaluation, for the next one's smoothing-length guesses.
+#[derive(Clone, Debug, Default)]
+struct HRates {
+    /// d ln N / dt per particle (zero for held particles).
+    rate: Vec<f64>,
+    /// The time they belong to; None once used or forgotten.
+    time: Option<f64>,
+}
+
+impl HRates {
+    /// h -> h exp(-(t - t_N) d ln N / dt / D) for every particle, if the rates are current and
+    /// belong to these particles.
+    fn apply<const D: usize>(&self, t: f64, h: &mut [f64]) {
+        let Some(t_n) = self.time else { return };
+        // At t = t_N the factor is exactly 1.
+        if self.rate.len() != h.len() {
+            return;
+        }
+        let c = -(t - t_n) / D as f64;
+        for (h, &r) in h.iter_mut().zip(&self.rate) {
+            let g = *h * (c * r).exp();
+            // A guess only: one that is not a positive number is not used.
+            if g.is_finite() && g > 0.0 {
+                *h = g;
+            }
+        }
     }
 }
 
