@@ -188,7 +188,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The sums run over the cached candidates; a root beyond their reach
     /// (R h + 2 d_max > C_a) asks for a rebuild.
     pub(super) fn solve_h(&self, a: usize, d_max: f64, guess: f64) -> HSolution {
-        SCRATCH.with_borrow_mut(|scratch| self.solve_h_with(a, d_max, guess, scratch))
+        SCRATCH.with_borrow_mut(|sc| self.solve_h_with(a, d_max, guess, sc))
     }
 
     pub(super) fn solve_h_with(
@@ -207,32 +207,31 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if !(h <= h_limit) {
             return HSolution::need_reach(h, guess);
         }
-        // Distances to the candidates, in list order, for those that can matter: the self term
-        // and b within the reach that remains valid.
-        sc.r.clear();
-        sc.nu.clear();
+        // Distances to the candidates that can matter (the self term and b within the reach
+        // that remains valid), each in lane b mod 4, in list order within its lane.
         let xa = &self.points[a];
         let r_keep = support * h_limit;
+        // Lanes are padded with a distance beyond every iterate's support (h <= h_limit):
+        // finite, so that its kernel terms are exact zeros.
+        sc.start(2.0 * r_keep);
         // The self term goes where a falls in the sorted list.
         let mut self_pending = true;
         for &b in self.neighbors.neighbors(a) {
             let b = b as usize;
             if self_pending && b > a {
-                sc.r.push(0.0);
-                sc.nu.push(nu_a);
+                sc.push(a, 0.0, nu_a);
                 self_pending = false;
             }
             let d = self.domain.separation(xa, &self.points[b]);
             let r2: f64 = d.iter().map(|c| c * c).sum();
             if r2 < r_keep * r_keep {
-                sc.r.push(r2.sqrt());
-                sc.nu.push(self.nu[b]);
+                sc.push(b, r2.sqrt(), self.nu[b]);
             }
         }
         if self_pending {
-            sc.r.push(0.0);
-            sc.nu.push(nu_a);
+            sc.push(a, 0.0, nu_a);
         }
+
         let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
         for iteration in 1..=500 {
             let (nsum, dnsum) = self.kernel_sums(sc, h);
@@ -294,42 +293,26 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     }
 
     /// sum_b nu_b W(r_b, h) and sum_b nu_b dW/dh(r_b, h) over the candidates inside the
-    /// support, r_b < R h. Those are first gathered, in list order, into `sc.rs`/`sc.nus`: the
-    /// summed set and its order are then the same whatever superset the lists hold, so the
-    /// four-lane sums below (term i in lane i mod 4) do not depend on when the lists were
-    /// rebuilt, nor on the number of threads.
+    /// support, r_b < R h. Term b is added in lane b mod 4, in list order within the lane;
+    /// the candidates beyond the support, and the padding, add exact zeros (the kernel's
+    /// shape vanishes there). So the four lane sums, and their total, are the same whatever
+    /// superset the lists hold: they do not depend on when the lists were rebuilt, nor on the
+    /// number of threads. No candidate is filtered per iteration: the lanes are fixed for
+    /// the whole solve and every iteration is the same branch-free loop.
     #[inline]
-    pub(super) fn kernel_sums(&self, sc: &mut HScratch, h: f64) -> (f64, f64) {
-        let r_max = K::SUPPORT * h;
-        sc.rs.clear();
-        sc.nus.clear();
-        for (&r, &nu) in sc.r.iter().zip(&sc.nu) {
-            if r < r_max {
-                sc.rs.push(r);
-                sc.nus.push(nu);
-            }
-        }
+    pub(super) fn kernel_sums(&self, sc: &HScratch, h: f64) -> (f64, f64) {
         let inv_h = 1.0 / h;
         let norm = self.kernel.sigma::<D>() * inv_h.powi(D as i32);
         let norm1 = norm * inv_h;
         let mut s = [0.0f64; 4];
         let mut ds = [0.0f64; 4];
-        let rc = sc.rs.chunks_exact(4);
-        let nc = sc.nus.chunks_exact(4);
-        let (r_tail, nu_tail) = (rc.remainder(), nc.remainder());
-        for (r4, nu4) in rc.zip(nc) {
+        for (r4, nu4) in sc.r4.iter().zip(&sc.nu4) {
             for l in 0..4 {
                 let q = r4[l] * inv_h;
                 let (f, df) = self.kernel.shape::<D>(q);
                 s[l] += nu4[l] * f;
                 ds[l] += nu4[l] * (D as f64 * f + q * df);
             }
-        }
-        for (l, (&r, &nu)) in r_tail.iter().zip(nu_tail).enumerate() {
-            let q = r * inv_h;
-            let (f, df) = self.kernel.shape::<D>(q);
-            s[l] += nu * f;
-            ds[l] += nu * (D as f64 * f + q * df);
         }
         // W = norm f and dW/dh = -norm1 (D f + q f'), as in Kernel::eval.
         (
@@ -387,22 +370,48 @@ pub(super) enum HStatus {
     NoRoot,
 }
 
-/// Per-thread scratch of the h-N iteration: distances and baryon numbers of the candidates.
+/// Per-thread scratch of the h-N iteration: distances and baryon numbers of the candidates
+/// within the valid reach, in four lanes (candidate b in lane b mod 4).
 #[derive(Default)]
 pub(super) struct HScratch {
-    /// All candidates within the valid reach.
-    r: Vec<f64>,
-    nu: Vec<f64>,
-    /// Those inside the current iterate's support.
-    rs: Vec<f64>,
-    nus: Vec<f64>,
+    /// Row j holds the j-th distance of each lane; a lane shorter than the others is padded.
+    r4: Vec<[f64; 4]>,
+    /// The baryon numbers beside them (0 in the padding).
+    nu4: Vec<[f64; 4]>,
+    /// The number of candidates in each lane.
+    len: [usize; 4],
+    /// The padding distance of this solve.
+    pad: f64,
 }
 
 impl HScratch {
     fn reserve(&mut self, len: usize) {
-        for v in [&mut self.r, &mut self.nu, &mut self.rs, &mut self.nus] {
-            v.reserve(len.saturating_sub(v.len()));
+        // Lanes are about a quarter of the list each; a few more rows cover uneven lanes.
+        let rows = len / 4 + 16;
+        self.r4.reserve(rows.saturating_sub(self.r4.len()));
+        self.nu4.reserve(rows.saturating_sub(self.nu4.len()));
+    }
+
+    /// Empties the lanes for a new solve, padding with distance `pad`.
+    fn start(&mut self, pad: f64) {
+        self.r4.clear();
+        self.nu4.clear();
+        self.len = [0; 4];
+        self.pad = pad;
+    }
+
+    /// Appends candidate `b` (distance `r`, baryon number `nu`) to its lane.
+    #[inline]
+    fn push(&mut self, b: usize, r: f64, nu: f64) {
+        let l = b % 4;
+        let j = self.len[l];
+        if j == self.r4.len() {
+            self.r4.push([self.pad; 4]);
+            self.nu4.push([0.0; 4]);
         }
+        self.r4[j][l] = r;
+        self.nu4[j][l] = nu;
+        self.len[l] = j + 1;
     }
 }
 
