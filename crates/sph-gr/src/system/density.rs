@@ -182,8 +182,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     }
 
     /// One particle's h-N iteration: F(h) = sum_b nu_b W(r_ab, h) - nu_a (eta / h)^D = 0 by
-    /// Newton-Raphson from the previous h with F'(h) = sum_b nu_b dW/dh + D nu_a eta^D / h^(D+1),
-    /// safeguarded by bisection once the root is bracketed. F < 0 as h -> 0 (only the
+    /// Newton-Raphson from `guess` (the predicted h, see [`Sph::predicted_h`]) with
+    /// F'(h) = sum_b nu_b dW/dh + D nu_a eta^D / h^(D+1), safeguarded by bisection once the
+    /// root is bracketed. F < 0 as h -> 0 (only the
     /// self-contribution, checked in `new`) and F > 0 for h large enough, so a root exists.
     /// The sums run over the cached candidates; a root beyond their reach
     /// (R h + 2 d_max > C_a) asks for a rebuild.

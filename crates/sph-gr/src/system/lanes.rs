@@ -42,7 +42,7 @@ pub enum PairLoop {
     Lanes,
     /// The lanes compiled for the baseline instruction set only (for comparisons).
     LanesPortable,
-    /// One pair at a time ([`Sph::pair_with`]; what the reconstruction uses).
+    /// One pair at a time (`Sph::pair_with`; what the reconstruction uses).
     Scalar,
 }
 
