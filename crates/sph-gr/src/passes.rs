@@ -27,8 +27,9 @@ pub struct PassCounts {
     pub neighbour_rebuilds: u64,
     /// Gradient passes for the reconstructed dissipation (`Sph::gradients`).
     pub gradients: u64,
-    /// Particles whose h-N iteration ran (per particle, unlike the others): one per particle
-    /// per density pass, plus the re-solves after a rebuild the iteration asked for.
+    /// h-N solves that made at least one kernel sum (per particle, unlike the others): about
+    /// one per particle per density pass, plus the re-solves after a rebuild the iteration
+    /// asked for.
     pub h_solves: u64,
     /// Newton(-bisection) iterations of those solves, each one kernel sum.
     pub h_iterations: u64,

@@ -245,7 +245,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The smoothing lengths the next [`Sph::rhs`], at time `t`, will start its h-N iteration
     /// from: `derived.h` carried to `t` along the last evaluation's density rate,
     /// h exp(-(t - t_N) (dN/dt) / (D N)) (eq. 15, h proportional to N^(-1/D), at a constant
-    /// d ln N / dt, with dN/dt the pair loop's eq. 19). Without a last evaluation (a new system, a
+    /// d ln N / dt, with dN/dt the pair loop's eq. 19; the exponent bounded by 0.2 either
+    /// way). Without a last evaluation (a new system, a
     /// restart, guesses set by hand after [`Sph::forget_h_rates`]) they are `derived.h`
     /// itself. A checkpoint stores these, so that a restart starts from the same guesses.
     pub fn predicted_h(&self, t: f64) -> Vec<f64> {
@@ -333,6 +334,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
     }
 }
 
+/// The largest change of ln h a prediction makes (a guess's bound, not a result's).
+const MAX_LN_GUESS_STEP: f64 = 0.2;
+
 /// The density rates of the last evaluation, for the next one's smoothing-length guesses.
 #[derive(Clone, Debug, Default)]
 struct HRates {
@@ -353,7 +357,10 @@ impl HRates {
         }
         let c = -(t - t_n) / D as f64;
         for (h, &r) in h.iter_mut().zip(&self.rate) {
-            let g = *h * (c * r).exp();
+            // A guess far from the last h would start the iteration far from its root (and one
+            // far above would ask for lists of a needless reach): the guess moves by at most
+            // a factor exp(0.2) = 1.22 either way, several times what one step changes.
+            let g = *h * (c * r).clamp(-MAX_LN_GUESS_STEP, MAX_LN_GUESS_STEP).exp();
             // A guess only: one that is not a positive number is not used.
             if g.is_finite() && g > 0.0 {
                 *h = g;
