@@ -127,6 +127,31 @@ fn main() -> ExitCode {
                 }
             };
         }
+        Some("riemann-profile") => {
+            let parsed = match (args.get(2), args.get(3), args.get(4)) {
+                (Some(lo), Some(hi), Some(bins)) if args.len() == 5 => {
+                    match (lo.parse(), hi.parse(), bins.parse()) {
+                        (Ok(lo), Ok(hi), Ok(bins)) => Some(((lo, hi), bins)),
+                        _ => None,
+                    }
+                }
+                _ => None,
+            };
+            let (Some(path), Some((window, bins))) = (args.get(1), parsed) else {
+                eprintln!("usage: grsph-validate riemann-profile SNAPSHOT LO HI BINS");
+                return ExitCode::from(2);
+            };
+            return match problems::riemann_profile(std::path::Path::new(path), window, bins) {
+                Ok(csv) => {
+                    print!("{csv}");
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("riemann-profile: {e}");
+                    ExitCode::FAILURE
+                }
+            };
+        }
         Some("--run-one") => {
             let Some(dir) = args.get(1) else {
                 eprintln!("usage: grsph-validate --run-one DIR [MAX_STEPS]");

@@ -24,7 +24,8 @@ mod wall;
 
 pub(crate) use orbits::{KERR_SPIN, orbit_scene_with, orbit_track_of};
 pub(crate) use riemann::{
-    Knobs, RiemannCase, exact_of, mm1_case, mm2_case, riemann_l1, riemann_scene_with,
+    Knobs, RiemannCase, exact_of, mm1_case, mm2_case, riemann_l1, riemann_profile,
+    riemann_scene_with,
 };
 
 const GAMMA: f64 = 5.0 / 3.0;

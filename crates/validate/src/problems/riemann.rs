@@ -643,6 +643,102 @@ pub(crate) fn riemann_l1(
     path: &std::path::Path,
     window: Option<(f64, f64)>,
 ) -> Result<String, String> {
+    let (s, interface, sol, t) = riemann_snapshot(path)?;
+    let (lo, hi) = window.unwrap_or((interface - 0.4, interface + 0.4));
+    let ex = |a: usize| sol.sample((s.x[a][0] - interface) / t);
+    let keep = |a: usize| s.x[a][0] >= lo && s.x[a][0] <= hi;
+    let l1n = l1(&s, &keep, &|a| s.n[a], &|a| ex(a).n);
+    let l1v = l1(&s, &keep, &|a| s.v[a][0], &|a| ex(a).v);
+    let l1p = l1(&s, &keep, &|a| s.p[a], &|a| ex(a).p);
+    let x_contact = interface + sol.v_star * t;
+    let x_shock = match sol.right_wave {
+        riemann::Wave::Shock { speed } => interface + speed * t,
+        riemann::Wave::Rarefaction { head, .. } => interface + head * t,
+    };
+    let shell_peak = (0..s.len())
+        .filter(|&a| s.x[a][0] > x_contact && s.x[a][0] < x_shock + 0.02)
+        .map(|a| s.n[a])
+        .fold(0.0, f64::max);
+    Ok(format!(
+        "{}: {} particles, t = {t}, window [{lo}, {hi}]: L1(n) = {l1n:.4}, L1(v) = {l1v:.4}, \
+         L1(P) = {l1p:.4}, shell peak n = {shell_peak:.3} (exact {:.3})",
+        path.display(),
+        s.len(),
+        sol.n_right_star
+    ))
+}
+
+/// `grsph-validate riemann-profile SNAPSHOT LO HI BINS`: a Riemann-problem snapshot binned in x
+/// over [LO, HI] against its exact solution, as CSV: per bin the volume-weighted means of n, v^x
+/// and P of the fluid particles in it, the same means of the exact solution at those
+/// particles, and each quantity's share of the volume-weighted L1 over the whole window (the
+/// shares add up to `riemann-l1`'s figure over [LO, HI]). For finding where an L1 error lives.
+pub(crate) fn riemann_profile(
+    path: &std::path::Path,
+    (lo, hi): (f64, f64),
+    bins: usize,
+) -> Result<String, String> {
+    let (s, interface, sol, t) = riemann_snapshot(path)?;
+    if !(hi > lo) || bins == 0 {
+        return Err(format!(
+            "need LO < HI and BINS > 0 (got LO = {lo}, HI = {hi}, BINS = {bins})"
+        ));
+    }
+    let vol = volumes(&s);
+    // Per bin: volume, then sums of vol * (n, v, P), exact (n, v, P), |error| (n, v, P).
+    let mut acc = vec![[0.0f64; 10]; bins];
+    let mut total = 0.0;
+    for a in 0..s.len() {
+        let x = s.x[a][0];
+        if s.held.get(a).copied().unwrap_or(false) || x < lo || x > hi {
+            continue;
+        }
+        let k = (((x - lo) / (hi - lo)) * bins as f64)
+            .floor()
+            .min(bins as f64 - 1.0) as usize;
+        let e = sol.sample((x - interface) / t);
+        let (q, w) = ([s.n[a], s.v[a][0], s.p[a]], [e.n, e.v, e.p]);
+        let r = &mut acc[k];
+        r[0] += vol[a];
+        for i in 0..3 {
+            r[1 + i] += vol[a] * q[i];
+            r[4 + i] += vol[a] * w[i];
+            r[7 + i] += vol[a] * (q[i] - w[i]).abs();
+        }
+        total += vol[a];
+    }
+    let mut out =
+        String::from("x_lo,x_hi,n,n_exact,v,v_exact,p,p_exact,l1_share_n,l1_share_v,l1_share_p\n");
+    for (k, r) in acc.iter().enumerate() {
+        let x0 = lo + (hi - lo) * k as f64 / bins as f64;
+        let x1 = lo + (hi - lo) * (k + 1) as f64 / bins as f64;
+        if r[0] == 0.0 {
+            let _ = writeln!(out, "{x0:.5},{x1:.5},,,,,,,0,0,0");
+            continue;
+        }
+        let m = |i: usize| r[i] / r[0];
+        let _ = writeln!(
+            out,
+            "{x0:.5},{x1:.5},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+            m(1),
+            m(4),
+            m(2),
+            m(5),
+            m(3),
+            m(6),
+            r[7] / total,
+            r[8] / total,
+            r[9] / total
+        );
+    }
+    Ok(out)
+}
+
+/// A Riemann-problem snapshot with its interface, the exact solution of its own scene
+/// (Minkowski, ideal gas) and the time since the scene's start.
+fn riemann_snapshot(
+    path: &std::path::Path,
+) -> Result<(Snapshot, f64, riemann::Solution, f64), String> {
     use grsph_io::scene::{EosSpec, ParticlesSpec, SpacetimeSpec};
     let s = Snapshot::read(path).map_err(|e| e.to_string())?;
     let scene = grsph_io::Scene::from_toml(&s.scene, &path.display().to_string())
@@ -677,26 +773,5 @@ pub(crate) fn riemann_l1(
             s.time
         ));
     }
-    let (lo, hi) = window.unwrap_or((interface - 0.4, interface + 0.4));
-    let ex = |a: usize| sol.sample((s.x[a][0] - interface) / t);
-    let keep = |a: usize| s.x[a][0] >= lo && s.x[a][0] <= hi;
-    let l1n = l1(&s, &keep, &|a| s.n[a], &|a| ex(a).n);
-    let l1v = l1(&s, &keep, &|a| s.v[a][0], &|a| ex(a).v);
-    let l1p = l1(&s, &keep, &|a| s.p[a], &|a| ex(a).p);
-    let x_contact = interface + sol.v_star * t;
-    let x_shock = match sol.right_wave {
-        riemann::Wave::Shock { speed } => interface + speed * t,
-        riemann::Wave::Rarefaction { head, .. } => interface + head * t,
-    };
-    let shell_peak = (0..s.len())
-        .filter(|&a| s.x[a][0] > x_contact && s.x[a][0] < x_shock + 0.02)
-        .map(|a| s.n[a])
-        .fold(0.0, f64::max);
-    Ok(format!(
-        "{}: {} particles, t = {t}, window [{lo}, {hi}]: L1(n) = {l1n:.4}, L1(v) = {l1v:.4}, \
-         L1(P) = {l1p:.4}, shell peak n = {shell_peak:.3} (exact {:.3})",
-        path.display(),
-        s.len(),
-        sol.n_right_star
-    ))
+    Ok((s, interface, sol, t))
 }
