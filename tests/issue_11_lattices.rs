@@ -289,3 +289,35 @@ fn a_glass_needs_periodic_transverse_axes_and_two_or_three_dimensions() {
         "{e}"
     );
 }
+
+#[test]
+fn particles_next_to_the_interface_start_on_their_sides_adiabat() {
+    // The kernel sum smears the 10:1 density jump over the kernel's support, so the particles
+    // next to the interface start well off their side's density; each must still start with its
+    // side's specific entropy P / n^Gamma (at its side's u it would start on a higher adiabat,
+    // by (n_s / n)^(Gamma - 1)), and the interiors at their side's u.
+    let gamma = 5.0f64 / 3.0;
+    let (k_left, k_right) = (13.333333333333334 / 10f64.powf(gamma), 1e-6);
+    for dim in [2usize, 3] {
+        let s = first_snapshot(&tube(dim, "close_packed", 0.4), &format!("adiabat{dim}"));
+        let (mut worst, mut smeared) = (0.0f64, 0usize);
+        for a in 0..s.len() {
+            let left = s.x[a][0] < 0.5;
+            let k = if left { k_left } else { k_right };
+            // The snapshot's P and n are recovered from the evolved variables (con2prim), so
+            // the identity holds to that recovery's round-off, far below 1e-9.
+            worst = worst.max((s.p[a] / s.n[a].powf(gamma) / k - 1.0).abs());
+            if left && s.n[a] < 9.0 {
+                smeared += 1;
+            }
+        }
+        assert!(
+            smeared > 0,
+            "{dim}D: no left particle starts 10% below n_L: the test would not test the interface"
+        );
+        assert!(
+            worst < 1e-9,
+            "{dim}D: P / n^Gamma off its side's by {worst:e}"
+        );
+    }
+}

@@ -59,10 +59,10 @@ fn shear_layers_start_on_the_requested_velocity_field() {
         worst = worst
             .max((s.v[a][0] - vx).abs())
             .max((s.v[a][1] - vy).abs());
-        // u is the scene's state's, u = P / ((Gamma - 1) n) at n = 1, P = 1; the pressure then
-        // follows the summed density: P = n here, to round-off.
+        // Each particle starts at the scene state's entropy at its summed density
+        // (src/run/init.rs): P = P_s (n / n_s)^Gamma = n^(4/3) here, to round-off.
         assert!(
-            (s.p[a] - s.n[a]).abs() < 1e-12,
+            (s.p[a] - s.n[a].powf(4.0 / 3.0)).abs() < 1e-12,
             "P = {} at n = {}",
             s.p[a],
             s.n[a]
@@ -182,9 +182,10 @@ fn a_glass_blast_start_is_flat_and_carries_the_box_baryon_number() {
     assert_eq!(pts.len(), s.len(), "two particles stacked");
     for a in 0..s.len() {
         let r = s.x[a][0].hypot(s.x[a][1]);
-        // u is set from the scene's n and P, so P = P_scene n / n_scene (to round-off).
+        // Each particle starts at its state's entropy at its summed density
+        // (src/run/init.rs), so P = P_scene (n / n_scene)^Gamma (to round-off).
         let p = if r < 0.1 { 10.0 } else { 0.01 };
-        let expect = p * s.n[a] / 2.0;
+        let expect = p * (s.n[a] / 2.0).powf(5.0 / 3.0);
         assert!(
             (s.p[a] / expect - 1.0).abs() < 1e-12,
             "P = {} at r = {r}",

@@ -2,6 +2,7 @@
 //! the seeds' primitive states; fluid snapshots.
 
 use super::*;
+use grsph_io::scene::FluidState;
 
 /// Most passes of the per-particle baryon-number calibration, and its tolerance on the
 /// relative density error of every particle.
@@ -125,7 +126,7 @@ pub(super) fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, con
         let split = sys.metric.split(&ev);
         let (vel, w) = eulerian(&sys.metric, &ev, s.state.v, a)?;
         let n = sys.derived.n_comp[a] / (split.sqrt_gamma * w);
-        let u = internal_energy(&scene.eos, s.state.n, s.state.p);
+        let u = internal_energy(&scene.eos, &s.state, n);
         let c = prim2con_w(&sys.eos, &split, vel, w, n, u);
         for k in 0..3 {
             st.s_dn[k][a] = c.s_dn[k];
@@ -135,11 +136,22 @@ pub(super) fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, con
     Ok(())
 }
 
-/// u of the nominal state: ideal gas u = P / ((Gamma - 1) n); polytrope u = K n^(Gamma-1) /
-/// (Gamma - 1), the isentropic value (the scene's p is not used).
-pub(super) fn internal_energy(eos: &EosSpec, n: f64, p: f64) -> f64 {
+/// The specific internal energy a particle starts with, at its summed rest-frame density `n`:
+/// its state's specific entropy at that density. Ideal gas: u = P / ((Gamma - 1) n_s)
+/// (n / n_s)^(Gamma - 1), with n_s and P the scene state's, so P / n^Gamma is the state's
+/// P_s / n_s^Gamma for every particle; polytrope: u = K n^(Gamma - 1) / (Gamma - 1) (the
+/// scene's p is not used). In a uniform state n is n_s to the calibration's accuracy and this
+/// is the state's u. Next to a density jump the kernel sum smears n over the kernel's support
+/// (the last left particle of Martí & Müller's 10:1 tube sums to about 0.7 n_s): at the state's
+/// u those particles would start on a higher adiabat than their side's (by (n_s / n)^(Gamma -
+/// 1), 27% there), an entropy excess that SPH conserves and that showed as a hot, thin layer on
+/// the left side of the contact (issue 11); at the state's entropy they start on their side's
+/// adiabat.
+pub(super) fn internal_energy(eos: &EosSpec, state: &FluidState, n: f64) -> f64 {
     match *eos {
-        EosSpec::IdealGas { gamma } => p / ((gamma - 1.0) * n),
+        EosSpec::IdealGas { gamma } => {
+            state.p / ((gamma - 1.0) * state.n) * (n / state.n).powf(gamma - 1.0)
+        }
         EosSpec::Polytrope { k, gamma } => k * n.powf(gamma - 1.0) / (gamma - 1.0),
         EosSpec::Dust => 0.0,
     }
