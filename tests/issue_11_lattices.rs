@@ -295,7 +295,7 @@ fn particles_next_to_the_interface_start_on_their_sides_adiabat() {
     // The kernel sum smears the 10:1 density jump over the kernel's support, so the particles
     // next to the interface start well off their side's density; each must still start with its
     // side's specific entropy P / n^Gamma (at its side's u it would start on a higher adiabat,
-    // by (n_s / n)^(Gamma - 1)), and the interiors at their side's u.
+    // by (n_s / n)^(Gamma - 1)).
     let gamma = 5.0f64 / 3.0;
     let (k_left, k_right) = (13.333333333333334 / 10f64.powf(gamma), 1e-6);
     for dim in [2usize, 3] {
@@ -305,7 +305,8 @@ fn particles_next_to_the_interface_start_on_their_sides_adiabat() {
             let left = s.x[a][0] < 0.5;
             let k = if left { k_left } else { k_right };
             // The snapshot's P and n are recovered from the evolved variables (con2prim), so
-            // the identity holds to that recovery's round-off, far below 1e-9.
+            // the identity holds to that recovery's round-off: about 1e-16 of the rest mass in
+            // u, which for the cold right state (u = 1.5e-6) is 1e-10 of P, below 1e-9.
             worst = worst.max((s.p[a] / s.n[a].powf(gamma) / k - 1.0).abs());
             if left && s.n[a] < 9.0 {
                 smeared += 1;

@@ -679,9 +679,11 @@ pub(crate) fn riemann_profile(
     bins: usize,
 ) -> Result<String, String> {
     let (s, interface, sol, t) = riemann_snapshot(path)?;
-    if !(hi > lo) || bins == 0 {
+    // At most a million bins: far finer than any snapshot's particle spacing, and a bound on
+    // the table this allocates (a mistyped BINS must not exhaust memory).
+    if !(hi > lo) || !(1..=1_000_000).contains(&bins) {
         return Err(format!(
-            "need LO < HI and BINS > 0 (got LO = {lo}, HI = {hi}, BINS = {bins})"
+            "need LO < HI and 1 <= BINS <= 1000000 (got LO = {lo}, HI = {hi}, BINS = {bins})"
         ));
     }
     let vol = volumes(&s);
