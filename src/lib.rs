@@ -15,6 +15,7 @@ pub use grsph_metric as metric;
 pub use grsph_neighbors as neighbors;
 pub use grsph_sph_gr as sph;
 
+pub mod compare;
 mod glass;
 mod michel;
 pub mod preflight;
@@ -22,6 +23,7 @@ pub mod render;
 pub mod run;
 pub mod scenes;
 mod setup;
+pub use setup::{Exact, ExactState, Region, exact_solution};
 
 /// The passes a run executes, resolved once from the scene (and recorded in every snapshot).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -295,6 +295,36 @@ fn main() -> ExitCode {
                     s.nu.iter().sum::<f64>(),
                     energy
                 );
+                match grsph::compare::against_exact(&s) {
+                    Ok(c) => {
+                        let rel = c.relative();
+                        println!("  exact solution: {}", c.exact);
+                        println!(
+                            "  against it over {} ({} fluid particles), volume-weighted L1 \
+                             (relative L1 in brackets where the exact value is not zero):",
+                            c.region, c.particles
+                        );
+                        // The relative figure is left out where the exact value is zero.
+                        let fig = |l1: f64, rel: f64| {
+                            if rel.is_finite() {
+                                format!("{l1:.4e} ({rel:.3e})")
+                            } else {
+                                format!("{l1:.4e}")
+                            }
+                        };
+                        let mut line = format!("    n {}", fig(c.l1_n, rel[0]));
+                        for k in 0..c.dimension {
+                            line += &format!(
+                                "  v{} {}",
+                                ["x", "y", "z"][k],
+                                fig(c.l1_v[k], rel[1 + k])
+                            );
+                        }
+                        line += &format!("  P {}", fig(c.l1_p, rel[4]));
+                        println!("{line}");
+                    }
+                    Err(why) => println!("  exact solution: none ({why})"),
+                }
                 ExitCode::SUCCESS
             }
             Err(e) => fail(&e.to_string()),

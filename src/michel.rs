@@ -636,3 +636,53 @@ impl MichelInflow {
         Ok(changed)
     }
 }
+
+/// The exact solution of a radial-inflow scene: Michel's (1972) transonic flow, or cold free
+/// fall, onto a Schwarzschild hole in Kerr-Schild coordinates (spin 0: on a spinning hole the
+/// held shells carry the Schwarzschild flow but the interior has no closed form). It is steady;
+/// it holds between the inner boundary (the accretion radius, or `inner_boundary_radius`: an
+/// open bound) and the outer radius.
+pub(crate) fn exact(scene: &grsph_io::Scene) -> Result<crate::setup::Exact, String> {
+    use crate::setup::{Exact, ExactState, Region};
+    use grsph_io::scene::SpacetimeSpec;
+    let Some(spec) = MichelSpec::of(scene) else {
+        return Err("the scene is not a radial inflow".into());
+    };
+    let SpacetimeSpec::KerrSchild { mass, spin } = scene.spacetime else {
+        return Err("radial inflow runs on Kerr-Schild spacetime only".into());
+    };
+    if spin != 0.0 {
+        return Err(format!(
+            "on a spinning hole (spin = {spin}) radial inflow has no closed-form solution: \
+             check the steady state instead (Mdot(r), as `cargo xtask validate` does)"
+        ));
+    }
+    let sol = spec.inflow(&scene.eos, mass).map_err(|e| e.to_string())?;
+    let metric = grsph_metric::KerrSchild::new(mass, 0.0).map_err(|e| e.to_string())?;
+    let name = match sol {
+        Inflow::Michel(_) => "Michel's (1972) transonic accretion onto a Schwarzschild hole",
+        Inflow::FreeFall(_) => {
+            "cold radial free fall from rest at infinity onto a Schwarzschild hole"
+        }
+    };
+    let sample = move |t: f64, x: &[f64; 3]| {
+        let (vel, _w, n, p, _u) = exact_at(&metric, &sol, t, x);
+        // Coordinate velocity v^i = alpha V^i - beta^i.
+        let split = metric.split(&[t, x[0], x[1], x[2]]);
+        ExactState {
+            n,
+            v: core::array::from_fn(|i| split.alpha * vel[i] - split.beta_up[i]),
+            p,
+        }
+    };
+    let (r_in, r_out) = (spec.inner_boundary_radius, spec.outer_radius);
+    // The inner bound is open (particles inside the accretion radius are removed); beyond the
+    // outer one the held shells carry the kernel sums on.
+    let region = move |_t: f64| {
+        Ok(Region::Shell {
+            r: [r_in, r_out],
+            open: [true, false],
+        })
+    };
+    Ok(Exact::new(name.into(), sample, region))
+}

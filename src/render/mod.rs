@@ -17,7 +17,7 @@ pub use figure::init_fonts;
 pub(crate) mod map;
 
 use grsph_io::Snapshot;
-use grsph_io::scene::{EosSpec, KernelKind, ParticlesSpec, Scene, SpacetimeSpec};
+use grsph_io::scene::{KernelKind, Scene, SpacetimeSpec};
 use grsph_kernel::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4, WendlandC6};
 use grsph_metric::{KerrBoyerLindquist, KerrSchild, Metric, SchwarzschildIsotropic};
 use map::{Grid, KernelTables, MapParticles, Sampling};
@@ -571,39 +571,14 @@ pub(crate) fn short(v: f64) -> String {
     format!("{v:.2e}")
 }
 
-/// The exact solution overlaid on a 1D profile: Riemann problems (shock tubes, wall shocks) on
-/// Minkowski with the ideal-gas EOS, sampled at the snapshot's time.
+/// The exact solution overlaid on a 1D profile, where the scene's problem family has one
+/// (`crate::exact_solution`: Riemann tubes and uniform states on Minkowski), sampled at the
+/// snapshot's time: n, v^x and P at x.
 fn exact_profile(scene: &Scene, t: f64) -> Option<Box<dyn Fn(f64) -> [f64; 3]>> {
-    let (
-        ParticlesSpec::Riemann {
-            interface,
-            left,
-            right,
-            ..
-        },
-        SpacetimeSpec::Minkowski,
-        EosSpec::IdealGas { gamma },
-    ) = (&scene.particles, &scene.spacetime, &scene.eos)
-    else {
-        return None;
-    };
-    let state = |s: &grsph_io::scene::FluidState| grsph_exact::riemann::State {
-        n: s.n,
-        p: s.p,
-        v: s.v[0],
-        vt: s.v[1],
-    };
-    let sol = grsph_exact::riemann::solve(*gamma, state(left), state(right)).ok()?;
-    let (x0, l, r) = (*interface, state(left), state(right));
+    let exact = crate::exact_solution(scene).ok()?;
     Some(Box::new(move |x: f64| {
-        let st = if t > 0.0 {
-            sol.sample((x - x0) / t)
-        } else if x < x0 {
-            l
-        } else {
-            r
-        };
-        [st.n, st.v, st.p]
+        let s = exact.at(t, &[x, 0.0, 0.0]);
+        [s.n, s.v[0], s.p]
     }))
 }
 

@@ -129,3 +129,76 @@ fn regular_points(lo: &[f64], hi: &[f64], d: usize, a: f64, lattice: Lattice) ->
     }
     out
 }
+
+/// The exact solution of a uniform scene on Minkowski: the state itself, unchanged for all
+/// time, wherever no wave from an open face has arrived (a face not periodic drains into
+/// vacuum; the rarefaction's head moves inwards at the state's characteristic speed, for the
+/// ideal gas; a polytrope's at its own sound speed); those faces are open bounds.
+/// Dust has no pressure waves and keeps the state everywhere.
+pub(super) fn exact(scene: &Scene) -> Result<Exact, String> {
+    use grsph_io::scene::{EosSpec, SpacetimeSpec};
+    let ParticlesSpec::Uniform { state, .. } = &scene.particles else {
+        return Err(not_this(scene, "Uniform").to_string());
+    };
+    if !matches!(scene.spacetime, SpacetimeSpec::Minkowski) {
+        return Err(
+            "a uniform state is an exact solution on Minkowski only (on FLRW it dilutes: \
+             grsph_exact::flrw)"
+                .into(),
+        );
+    }
+    // Characteristic speeds along each axis (the state's velocity rotated onto it).
+    let speeds = |k: usize| -> (f64, f64) {
+        let mut v = state.v;
+        v.swap(0, k);
+        let s = FluidState { v, ..*state };
+        match scene.eos {
+            EosSpec::IdealGas { gamma } => super::sound_speeds(gamma, &s),
+            EosSpec::Polytrope { gamma, k: kp } => {
+                // P = K n^Gamma: c^2 = Gamma P / (n h) with h = 1 + Gamma/(Gamma-1) P/n.
+                let p = kp * s.n.powf(gamma);
+                super::sound_speeds(gamma, &FluidState { p, ..s })
+            }
+            EosSpec::Dust => (v[0], v[0]),
+        }
+    };
+    let st = ExactState {
+        n: state.n,
+        v: state.v,
+        p: match scene.eos {
+            EosSpec::Polytrope { gamma, k } => k * state.n.powf(gamma),
+            EosSpec::Dust => 0.0,
+            EosSpec::IdealGas { .. } => state.p,
+        },
+    };
+    let (t0, d, dom) = (scene.start_time(), scene.dimension, scene.domain.clone());
+    let lam: Vec<(f64, f64)> = (0..d).map(speeds).collect();
+    let region = move |t: f64| {
+        let dt = (t - t0).max(0.0);
+        let mut bounds = [[f64::NEG_INFINITY, f64::INFINITY]; 3];
+        let mut open = [[false; 2]; 3];
+        for k in 0..d {
+            if dom.periodic.get(k).copied().unwrap_or(false) {
+                bounds[k] = [dom.lo[k], dom.hi[k]];
+            } else {
+                bounds[k] = [
+                    dom.lo[k] + lam[k].1.max(0.0) * dt,
+                    dom.hi[k] + lam[k].0.min(0.0) * dt,
+                ];
+                open[k] = [true, true];
+            }
+            if !(bounds[k][0] < bounds[k][1]) {
+                return Err(format!(
+                    "by t = {t} the rarefactions from the open faces along axis {k} have \
+                     crossed the domain"
+                ));
+            }
+        }
+        Ok(Region::Box { bounds, open })
+    };
+    Ok(Exact::new(
+        "the uniform initial state (a steady solution)".into(),
+        move |_, _| st,
+        region,
+    ))
+}

@@ -143,3 +143,172 @@ pub(crate) fn eulerian<M: Metric>(
     }
     Ok((v, 1.0 / (1.0 - v2).sqrt()))
 }
+
+/// The state of an exact solution at an event: rest-frame density n, coordinate velocity v^i
+/// and pressure P (the snapshot's `n`, `v` and `p`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExactState {
+    /// Rest-frame baryon number density.
+    pub n: f64,
+    /// Coordinate velocity v^i = dx^i/dt.
+    pub v: [f64; 3],
+    /// Pressure.
+    pub p: f64,
+}
+
+/// A problem family's exact solution for one scene: the state at (t, x), and the region in
+/// which it holds at time t (outside it, waves from the domain's open ends have arrived).
+pub struct Exact {
+    /// What the solution is, with its citation.
+    pub name: String,
+    sample: Box<Sampler>,
+    region: Box<RegionAt>,
+}
+
+/// The state of an exact solution at (t, x).
+type Sampler = dyn Fn(f64, &[f64; 3]) -> ExactState + Send + Sync;
+/// Where an exact solution holds at t.
+type RegionAt = dyn Fn(f64) -> Result<Region, String> + Send + Sync;
+
+/// Where an exact solution holds. At a bound marked open the fluid ends there (vacuum, an
+/// accretion radius), so a particle counts only if its kernel's reach lies inside it; at the
+/// others held particles or periodic images carry the kernel on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Region {
+    /// A box: `bounds[k]` = [lo, hi] along axis k (infinite along axes the scene does not
+    /// have), `open[k]` whether each of the two bounds is open.
+    Box {
+        /// [lo, hi] per axis.
+        bounds: [[f64; 2]; 3],
+        /// Whether [lo, hi] of each axis is open.
+        open: [[bool; 2]; 3],
+    },
+    /// A spherical shell about the origin, r_min <= |x| <= r_max.
+    Shell {
+        /// Inner and outer radius.
+        r: [f64; 2],
+        /// Whether the inner and the outer radius are open.
+        open: [bool; 2],
+    },
+}
+
+impl Region {
+    /// Whether a particle at `x` whose kernel reaches `reach` (R h) counts: it lies inside,
+    /// and its kernel lies inside every open bound.
+    pub fn contains(&self, x: &[f64; 3], reach: f64) -> bool {
+        let pad = |open: bool| if open { reach } else { 0.0 };
+        match self {
+            Region::Box { bounds, open } => (0..3).all(|k| {
+                x[k] >= bounds[k][0] + pad(open[k][0]) && x[k] <= bounds[k][1] - pad(open[k][1])
+            }),
+            Region::Shell { r, open } => {
+                let q = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+                q >= r[0] + pad(open[0]) && q <= r[1] - pad(open[1])
+            }
+        }
+    }
+}
+
+impl core::fmt::Display for Region {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let any_open = match self {
+            Region::Box { bounds, open } => {
+                let axes: Vec<String> = ["x", "y", "z"]
+                    .iter()
+                    .zip(bounds)
+                    .filter(|(_, s)| s[0].is_finite() || s[1].is_finite())
+                    .map(|(n, s)| format!("{} <= {n} <= {}", short(s[0]), short(s[1])))
+                    .collect();
+                write!(f, "{}", axes.join(", "))?;
+                open.iter()
+                    .zip(bounds)
+                    .any(|(o, b)| (o[0] && b[0].is_finite()) || (o[1] && b[1].is_finite()))
+            }
+            Region::Shell { r, open } => {
+                write!(f, "{} <= r <= {}", short(r[0]), short(r[1]))?;
+                open[0] || open[1]
+            }
+        };
+        if any_open {
+            write!(f, ", kernels inside the open bounds")?;
+        }
+        Ok(())
+    }
+}
+
+/// Six significant digits, without trailing zeros.
+fn short(v: f64) -> String {
+    let s = format!("{v:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_owned()
+}
+
+impl Exact {
+    /// A solution from its name, its state at (t, x) and its region at t.
+    pub(crate) fn new(
+        name: String,
+        sample: impl Fn(f64, &[f64; 3]) -> ExactState + Send + Sync + 'static,
+        region: impl Fn(f64) -> Result<Region, String> + Send + Sync + 'static,
+    ) -> Self {
+        Self {
+            name,
+            sample: Box::new(sample),
+            region: Box::new(region),
+        }
+    }
+
+    /// The exact state at time `t` (the scene's clock) and position `x`.
+    pub fn at(&self, t: f64, x: &[f64; 3]) -> ExactState {
+        (self.sample)(t, x)
+    }
+
+    /// Where the solution holds at time `t`: an error says why nowhere does (waves from the
+    /// ends have crossed the domain).
+    pub fn region(&self, t: f64) -> Result<Region, String> {
+        (self.region)(t)
+    }
+}
+
+/// The exact solution of a scene's problem, from its family's module (`riemann`, `lattice`;
+/// Michel accretion and geodesic inflow in `crate::michel`), or why there is none: the family
+/// has no closed-form solution (blast, shear layers, snapshots), or not on this spacetime or
+/// EOS.
+pub fn exact_solution(scene: &Scene) -> Result<Exact, String> {
+    match &scene.particles {
+        ParticlesSpec::Riemann { .. } => riemann::exact(scene),
+        ParticlesSpec::Uniform { .. } => lattice::exact(scene),
+        ParticlesSpec::Michel { .. } | ParticlesSpec::GeodesicInflow { .. } => {
+            crate::michel::exact(scene)
+        }
+        ParticlesSpec::Blast { .. } => {
+            Err("a blast wave in 2D or 3D has no closed-form solution".into())
+        }
+        ParticlesSpec::ShearLayers { .. } => {
+            Err("shear layers have no closed-form solution beyond linear growth".into())
+        }
+        ParticlesSpec::Geodesics { .. } => Err(
+            "dust on geodesics is checked against its own orbit integrals (grsph_exact::orbits), \
+             not a fluid state"
+                .into(),
+        ),
+        ParticlesSpec::FromSnapshot { .. } => {
+            Err("a scene started from a snapshot has no exact solution of its own".into())
+        }
+    }
+}
+
+/// The characteristic speeds lambda_-, lambda_+ along x of an ideal-gas state on Minkowski
+/// (Banyuls et al. 1997; Font 2008, eq. 42, with lapse 1 and no shift).
+pub(crate) fn sound_speeds(gamma: f64, s: &FluidState) -> (f64, f64) {
+    let h = 1.0 + gamma / (gamma - 1.0) * s.p / s.n;
+    let c2 = gamma * s.p / (s.n * h);
+    let v2 = s.v[0] * s.v[0] + s.v[1] * s.v[1] + s.v[2] * s.v[2];
+    let vx = s.v[0];
+    let root = (c2 * (1.0 - v2) * (1.0 - vx * vx - (v2 - vx * vx) * c2))
+        .max(0.0)
+        .sqrt();
+    let den = 1.0 - v2 * c2;
+    (
+        (vx * (1.0 - c2) - root) / den,
+        (vx * (1.0 - c2) + root) / den,
+    )
+}

@@ -252,3 +252,114 @@ impl TransverseLayer {
         }
     }
 }
+
+/// The exact solution of a Riemann-tube scene: the special-relativistic Riemann problem of its
+/// two states (Martí & Müller 1994; with tangential velocity, Pons, Martí & Müller 2000), on
+/// Minkowski with the ideal-gas EOS. It holds in the whole fluid domain while its outermost
+/// waves are inside it and the ends are held; with open ends (`boundary_supports = 0`) each
+/// end's state drains into vacuum, and the region excludes what that rarefaction has reached
+/// (its head moves inwards at the end state's characteristic speed), its bounds open.
+pub(super) fn exact(scene: &Scene) -> Result<Exact, String> {
+    use grsph_exact::riemann;
+    use grsph_io::scene::{EosSpec, SpacetimeSpec};
+    let ParticlesSpec::Riemann {
+        interface,
+        left,
+        right,
+        boundary_supports,
+        ..
+    } = &scene.particles
+    else {
+        return Err(not_this(scene, "Riemann").to_string());
+    };
+    if !matches!(scene.spacetime, SpacetimeSpec::Minkowski) {
+        return Err("the exact Riemann solution is for Minkowski spacetime only".into());
+    }
+    let EosSpec::IdealGas { gamma } = scene.eos else {
+        return Err("the exact Riemann solution is for the ideal-gas EOS only".into());
+    };
+    if left.v[2] != 0.0 || right.v[2] != 0.0 {
+        return Err(format!(
+            "the exact Riemann solution takes its tangential velocity along y only (v_z = {} \
+             left, {} right)",
+            left.v[2], right.v[2]
+        ));
+    }
+    let st = |f: &FluidState| riemann::State {
+        n: f.n,
+        p: f.p,
+        v: f.v[0],
+        vt: f.v[1],
+    };
+    let (l, r) = (st(left), st(right));
+    let sol = riemann::solve(gamma, l, r).map_err(|e| format!("the Riemann solver: {e}"))?;
+    let (t0, x0) = (scene.start_time(), *interface);
+    let sample = move |t: f64, x: &[f64; 3]| {
+        let dt = t - t0;
+        let s = if dt > 0.0 {
+            sol.sample((x[0] - x0) / dt)
+        } else if x[0] < x0 {
+            l
+        } else {
+            r
+        };
+        ExactState {
+            n: s.n,
+            v: [s.v, s.vt, 0.0],
+            p: s.p,
+        }
+    };
+    // The waves' extreme speeds: a rarefaction's head, or a shock.
+    let outer = |w: riemann::Wave| match w {
+        riemann::Wave::Rarefaction { head, .. } => head,
+        riemann::Wave::Shock { speed } => speed,
+    };
+    let (s_min, s_max) = (outer(sol.left_wave), outer(sol.right_wave));
+    let held = *boundary_supports > 0.0;
+    let (lam_left_end, lam_right_end) = (
+        super::sound_speeds(gamma, left).1,
+        super::sound_speeds(gamma, right).0,
+    );
+    let d = scene.dimension;
+    let dom = scene.domain.clone();
+    let region = move |t: f64| {
+        let dt = (t - t0).max(0.0);
+        let (lo, hi) = (dom.lo[0], dom.hi[0]);
+        if x0 + s_min * dt < lo || x0 + s_max * dt > hi {
+            return Err(format!(
+                "by t = {t} the Riemann waves have reached the tube's ends ({lo}, {hi}): the \
+                 exact solution of the infinite tube no longer applies"
+            ));
+        }
+        let mut bounds = [[f64::NEG_INFINITY, f64::INFINITY]; 3];
+        bounds[0] = if held {
+            [lo, hi]
+        } else {
+            [
+                lo + lam_left_end.max(0.0) * dt,
+                hi + lam_right_end.min(0.0) * dt,
+            ]
+        };
+        for (k, side) in bounds.iter_mut().enumerate().take(d).skip(1) {
+            *side = [dom.lo[k], dom.hi[k]];
+        }
+        if !(bounds[0][0] < bounds[0][1]) {
+            return Err(format!(
+                "by t = {t} the rarefactions from the tube's open ends have crossed it"
+            ));
+        }
+        // Open ends are open bounds; the transverse axes are periodic.
+        let mut open = [[false; 2]; 3];
+        open[0] = [!held, !held];
+        Ok(Region::Box { bounds, open })
+    };
+    Ok(Exact::new(
+        format!(
+            "the special-relativistic Riemann problem (Martí & Müller 1994; Pons, Martí & \
+             Müller 2000): p* = {:.6}, v* = {:.6}, x0 = {x0}",
+            sol.p_star, sol.v_star
+        ),
+        sample,
+        region,
+    ))
+}
