@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{BOX, first_snapshot, opts, read, scene, tmp};
+use common::{BOX, blast, first_snapshot, opts, read, scene, tmp};
 use grsph::exact::riemann;
 use grsph::{Region, exact_solution};
 use std::process::Command;
@@ -139,28 +139,7 @@ fn a_periodic_uniform_state_is_its_own_exact_solution() {
 
 #[test]
 fn families_without_an_exact_solution_say_why() {
-    let blast = r#"
-name = "blast"
-dimension = 2
-end_time = 0.1
-[spacetime]
-kind = "minkowski"
-[domain]
-lo = [-0.5, -0.5]
-hi = [0.5, 0.5]
-periodic = [true, true]
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-[particles]
-kind = "blast"
-spacing = 0.01
-ambient = { n = 2.0, p = 0.01 }
-p_blast = 10.0
-radius = 0.1
-center = [0.0, 0.0, 0.0]
-"#;
-    let why = exact_solution(&scene(blast)).err().unwrap();
+    let why = exact_solution(&scene(&blast("cubic"))).err().unwrap();
     assert!(why.contains("no closed-form solution"), "{why}");
     // A tangential velocity along z: the solver carries it along y only.
     let vz = mm1(0.4, "").replace(

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::first_snapshot;
+use common::{blast, first_snapshot};
 use grsph::io::Scene;
 
 fn shear(extra: &str, periodic: &str) -> String {
@@ -116,34 +116,6 @@ fn bad_shear_layer_scenes_are_refused_with_their_key() {
         let e = Scene::from_toml(&text, "kh.toml").unwrap_err().to_string();
         assert!(e.contains(key), "expected an error naming {key}, got: {e}");
     }
-}
-
-fn blast(lattice: &str) -> String {
-    format!(
-        r#"name = "blast"
-dimension = 2
-end_time = 0.1
-[spacetime]
-kind = "minkowski"
-[domain]
-lo = [-0.5, -0.5]
-hi = [0.5, 0.5]
-periodic = [true, true]
-[eos]
-kind = "ideal_gas"
-gamma = 1.6666666666666667
-[kernel]
-kind = "M6"
-[particles]
-kind = "blast"
-lattice = "{lattice}"
-spacing = 0.01
-ambient = {{ n = 2.0, p = 0.01 }}
-p_blast = 10.0
-radius = 0.1
-center = [0.0, 0.0, 0.0]
-"#
-    )
 }
 
 /// A glass blast start: copies of one tile fill the periodic box (100 x 100 spacings, more

@@ -205,3 +205,33 @@ lattice = "cubic"
 spacing = 0.0625
 state = { n = 2.0, p = 1.0 }
 "#;
+
+/// A 2D cylindrical blast on a periodic 1 x 1 box at spacing 0.01 (10^4 particles, M6): a hot
+/// disc of radius 0.1 (P = 10) in n = 2, P = 0.01, on the named lattice.
+pub(crate) fn blast(lattice: &str) -> String {
+    format!(
+        r#"name = "blast"
+dimension = 2
+end_time = 0.1
+[spacetime]
+kind = "minkowski"
+[domain]
+lo = [-0.5, -0.5]
+hi = [0.5, 0.5]
+periodic = [true, true]
+[eos]
+kind = "ideal_gas"
+gamma = 1.6666666666666667
+[kernel]
+kind = "M6"
+[particles]
+kind = "blast"
+lattice = "{lattice}"
+spacing = 0.01
+ambient = {{ n = 2.0, p = 0.01 }}
+p_blast = 10.0
+radius = 0.1
+center = [0.0, 0.0, 0.0]
+"#
+    )
+}
