@@ -665,14 +665,14 @@ pub(crate) fn exact(scene: &grsph_io::Scene) -> Result<crate::setup::Exact, Stri
             "cold radial free fall from rest at infinity onto a Schwarzschild hole"
         }
     };
+    // The coordinate velocity v^i = w^i / u^t with w^i = u^r x^i / r (as in `exact_at`).
     let sample = move |t: f64, x: &[f64; 3]| {
-        let (vel, _w, n, p, _u) = exact_at(&metric, &sol, t, x);
-        // Coordinate velocity v^i = alpha V^i - beta^i.
-        let split = metric.split(&[t, x[0], x[1], x[2]]);
+        let (ut, s) = time_component(&metric, &sol, t, x);
+        let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
         ExactState {
-            n,
-            v: core::array::from_fn(|i| split.alpha * vel[i] - split.beta_up[i]),
-            p,
+            n: s.n,
+            v: core::array::from_fn(|i| s.u_r * x[i] / (r * ut)),
+            p: s.p,
         }
     };
     let (r_in, r_out) = (spec.inner_boundary_radius, spec.outer_radius);

@@ -22,6 +22,14 @@ fn mm1(end_time: f64, ends: &str) -> String {
     )
 }
 
+/// Runs `text` to its end time in a scratch folder; the guard and the last snapshot's path.
+fn run_to_end(text: &str, name: &str) -> (common::Scratch, std::path::PathBuf) {
+    let dir = tmp(name);
+    let summary = grsph::run::run(&scene(text), &opts(&dir, text, None, true)).unwrap();
+    let last = summary.snapshots.last().unwrap().clone();
+    (dir, last)
+}
+
 fn solution() -> riemann::Solution {
     riemann::solve(
         5.0 / 3.0,
@@ -84,10 +92,8 @@ fn the_riemann_hook_samples_the_solver_and_excludes_what_the_open_ends_reach() {
 
 #[test]
 fn a_run_compared_through_the_hook_gives_the_suites_volume_weighted_l1() {
-    let text = mm1(0.1, "");
-    let dir = tmp("exact_hook_tube");
-    let summary = grsph::run::run(&scene(&text), &opts(&dir, &text, None, true)).unwrap();
-    let snap = read(summary.snapshots.last().unwrap());
+    let (_dir, last) = run_to_end(&mm1(0.1, ""), "exact_hook_tube");
+    let snap = read(&last);
     assert!((snap.time - 0.1).abs() < 1e-12, "t = {}", snap.time);
     let c = grsph::compare::against_exact(&snap).unwrap();
     // The suite's definition, recomputed here from the snapshot and the solver.
@@ -152,9 +158,7 @@ fn families_without_an_exact_solution_say_why() {
 
 #[test]
 fn grsph_info_prints_the_comparison_or_why_there_is_none() {
-    let text = mm1(0.05, "");
-    let dir = tmp("exact_hook_info");
-    let summary = grsph::run::run(&scene(&text), &opts(&dir, &text, None, true)).unwrap();
+    let (_dir, last) = run_to_end(&mm1(0.05, ""), "exact_hook_info");
     let info = |path: &std::path::Path| {
         let out = Command::new(env!("CARGO_BIN_EXE_grsph"))
             .arg("info")
@@ -164,7 +168,7 @@ fn grsph_info_prints_the_comparison_or_why_there_is_none() {
         assert!(out.status.success());
         String::from_utf8_lossy(&out.stdout).into_owned()
     };
-    let last = info(summary.snapshots.last().unwrap());
+    let last = info(&last);
     assert!(
         last.contains("exact solution: the special-relativistic Riemann problem"),
         "{last}"

@@ -132,8 +132,8 @@ fn regular_points(lo: &[f64], hi: &[f64], d: usize, a: f64, lattice: Lattice) ->
 
 /// The exact solution of a uniform scene on Minkowski: the state itself, unchanged for all
 /// time, wherever no wave from an open face has arrived (a face not periodic drains into
-/// vacuum; the rarefaction's head moves inwards at the state's characteristic speed, for the
-/// ideal gas; a polytrope's at its own sound speed); those faces are open bounds.
+/// vacuum; the rarefaction's head moves inwards at the state's characteristic speed); those
+/// faces are open bounds.
 /// Dust has no pressure waves and keeps the state everywhere.
 pub(super) fn exact(scene: &Scene) -> Result<Exact, String> {
     use grsph_io::scene::{EosSpec, SpacetimeSpec};
@@ -147,21 +147,19 @@ pub(super) fn exact(scene: &Scene) -> Result<Exact, String> {
                 .into(),
         );
     }
-    // Characteristic speeds along each axis (the state's velocity rotated onto it).
-    let speeds = |k: usize| -> (f64, f64) {
-        let mut v = state.v;
-        v.swap(0, k);
-        let s = FluidState { v, ..*state };
+    // Characteristic speeds along each axis, c_s^2 from the EOS (a polytrope on its adiabat,
+    // u = K n^(Gamma - 1) / (Gamma - 1), as the start sets it).
+    let cs2 = {
+        use grsph_sph_gr::Eos;
         match scene.eos {
-            EosSpec::IdealGas { gamma } => super::sound_speeds(gamma, &s),
-            EosSpec::Polytrope { gamma, k: kp } => {
-                // P = K n^Gamma: c^2 = Gamma P / (n h) with h = 1 + Gamma/(Gamma-1) P/n.
-                let p = kp * s.n.powf(gamma);
-                super::sound_speeds(gamma, &FluidState { p, ..s })
-            }
-            EosSpec::Dust => (v[0], v[0]),
+            EosSpec::IdealGas { gamma } => grsph_sph_gr::IdealGas { gamma }
+                .sound_speed2(state.n, state.p / ((gamma - 1.0) * state.n)),
+            EosSpec::Polytrope { gamma, k } => grsph_sph_gr::Polytrope { k, gamma }
+                .sound_speed2(state.n, k * state.n.powf(gamma - 1.0) / (gamma - 1.0)),
+            EosSpec::Dust => 0.0,
         }
     };
+    let speeds = |k: usize| super::flat_char_speeds(cs2, &state.v, k);
     let st = ExactState {
         n: state.n,
         v: state.v,

@@ -211,6 +211,7 @@ impl Region {
 
 impl core::fmt::Display for Region {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        use crate::render::short;
         let any_open = match self {
             Region::Box { bounds, open } => {
                 let axes: Vec<String> = ["x", "y", "z"]
@@ -234,12 +235,6 @@ impl core::fmt::Display for Region {
         }
         Ok(())
     }
-}
-
-/// Six significant digits, without trailing zeros.
-fn short(v: f64) -> String {
-    let s = format!("{v:.6}");
-    s.trim_end_matches('0').trim_end_matches('.').to_owned()
 }
 
 impl Exact {
@@ -296,19 +291,15 @@ pub fn exact_solution(scene: &Scene) -> Result<Exact, String> {
     }
 }
 
-/// The characteristic speeds lambda_-, lambda_+ along x of an ideal-gas state on Minkowski
-/// (Banyuls et al. 1997; Font 2008, eq. 42, with lapse 1 and no shift).
-pub(crate) fn sound_speeds(gamma: f64, s: &FluidState) -> (f64, f64) {
-    let h = 1.0 + gamma / (gamma - 1.0) * s.p / s.n;
-    let c2 = gamma * s.p / (s.n * h);
-    let v2 = s.v[0] * s.v[0] + s.v[1] * s.v[1] + s.v[2] * s.v[2];
-    let vx = s.v[0];
-    let root = (c2 * (1.0 - v2) * (1.0 - vx * vx - (v2 - vx * vx) * c2))
-        .max(0.0)
-        .sqrt();
-    let den = 1.0 - v2 * c2;
-    (
-        (vx * (1.0 - c2) - root) / den,
-        (vx * (1.0 - c2) + root) / den,
-    )
+/// The characteristic speeds (lambda_-, lambda_+) along axis `axis` on Minkowski of a state
+/// with velocity `v` and sound speed squared `cs2`: `grsph_sph_gr::char_speeds` (Banyuls et al.
+/// 1997; Font 2008, eq. 42) with lapse 1, no shift and the unit spatial metric.
+pub(crate) fn flat_char_speeds(cs2: f64, v: &[f64; 3], axis: usize) -> (f64, f64) {
+    let unit =
+        grsph_sph_gr::Sym3::from_matrix(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]);
+    let w = 1.0 / (1.0 - (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])).sqrt();
+    let mut xi = [0.0; 3];
+    xi[axis] = 1.0;
+    let (lp, lm) = grsph_sph_gr::char_speeds(1.0, &[0.0; 3], &unit, v, w, cs2.sqrt(), &xi);
+    (lm, lp)
 }

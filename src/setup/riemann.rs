@@ -316,9 +316,14 @@ pub(super) fn exact(scene: &Scene) -> Result<Exact, String> {
     };
     let (s_min, s_max) = (outer(sol.left_wave), outer(sol.right_wave));
     let held = *boundary_supports > 0.0;
+    // Each end state's characteristic speeds along x, c_s^2 from the EOS at u = P/((Gamma-1) n).
+    let cs2 = |f: &FluidState| {
+        use grsph_sph_gr::Eos;
+        grsph_sph_gr::IdealGas { gamma }.sound_speed2(f.n, f.p / ((gamma - 1.0) * f.n))
+    };
     let (lam_left_end, lam_right_end) = (
-        super::sound_speeds(gamma, left).1,
-        super::sound_speeds(gamma, right).0,
+        super::flat_char_speeds(cs2(left), &left.v, 0).1,
+        super::flat_char_speeds(cs2(right), &right.v, 0).0,
     );
     let d = scene.dimension;
     let dom = scene.domain.clone();
