@@ -163,3 +163,34 @@ fn report_roundtrip_error_against_lorentz_factor() {
         eprintln!("{w:>8.0e} {mw:>12.2e} {mn:>12.2e} {mu:>12.2e} {mb:>12.2e}");
     }
 }
+
+/// A draw of the Boyer-Lindquist suite that once failed (W = 4641, u = 5.4e-10, n = 0.7, at
+/// r ~ 1.01 r_H for a = -0.9): prim2con forms S_i through gamma_ij and con2prim forms S^2 through
+/// the closed-form gamma^ij, which inverts gamma_ij only to ~1e-14 there (kappa_g ~ 17), so the
+/// cold limit came out at u = -1.1e-7 (23 eps W^2), beyond a threshold that left kappa_g out.
+/// The state is within its round-off of cold and must come back as cold, not as an error.
+#[test]
+fn near_horizon_cold_state_within_metric_round_off_is_cold() {
+    let m = KerrBoyerLindquist::new(1.0, -0.9).unwrap();
+    let x = [
+        0.0,
+        0.17669458401838622,
+        -0.054798855448448446,
+        -1.6196957208103602,
+    ];
+    let split = m.split(&x);
+    let cons = grsph::sph::con2prim::Conserved {
+        n_comp: 13390.070777582094,
+        s_dn: [-2218.1764662960854, 378.6036049406777, 18793.753864949187],
+        e: 1139.3668158015555,
+    };
+    for eos in [IdealGas { gamma: 5.0 / 3.0 }, IdealGas { gamma: 4.0 / 3.0 }] {
+        let prim = con2prim(&eos, &cons, &split, None, &Con2PrimParams::default())
+            .unwrap_or_else(|e| panic!("gamma {}: {e}", eos.gamma));
+        assert!(prim.cold_limit && prim.u == 0.0 && prim.p == 0.0);
+        // W and n as the round trip set them: W = 4640.970096875926, n = 0.7, to the
+        // eps W^2 kappa the inputs carry (about 1e-7).
+        assert!((prim.lorentz - 4640.970096875926).abs() / 4640.970096875926 < 1e-6);
+        assert!((prim.n - 0.7).abs() / 0.7 < 1e-6);
+    }
+}

@@ -16,8 +16,9 @@
 //! only to about eps W^2 relative accuracy (eps = 2.2e-16), so u is intrinsically uncertain by
 //! about eps W^2 (1 + u) in cold ultra-relativistic flow; the solver adds no loss beyond that.
 //! A state whose cold limit (P = 0) has u below zero by no more than the round-off of forming
-//! e_hat - S from the inputs (docs/equations.md 3.3) is returned as cold (P = u = 0) and
-//! flagged in [`Primitive::cold_limit`]; anything further below is an error.
+//! e_hat - S from the inputs, the spatial metric's conditioning included (docs/equations.md
+//! 3.3), is returned as cold (P = u = 0) and flagged in [`Primitive::cold_limit`]; anything
+//! further below is an error.
 
 use crate::eos::Eos;
 use grsph_metric::Split3p1;
@@ -180,14 +181,19 @@ pub fn con2prim<E: Eos>(
             // Cold limit: f(0) <= 0 means u(P = 0) <= 0. Within the round-off of forming
             // d = e_hat - S from the inputs this is a cold flow; below it, unphysical. The
             // absolute error of d is a few eps times the magnitudes summed into e_hat and S
-            // (|e| + sum|beta^i S_i|)/alpha and sum|gamma^ij S_i S_j| / S; it enters
+            // (|e| + sum|beta^i S_i|)/alpha and kappa_g sum|gamma^ij S_i S_j| / S; it enters
             // h^2 = d (e_hat + S) and so u = h - 1 with the factor (e_hat + S) / (2h). At W >> 1
-            // in flat space this is ~16 eps W^2.
+            // in flat space this is ~16 eps W^2. kappa_g = max|gamma_ij| max|gamma^ij| >= 1: the
+            // closed-form gamma^ij is the inverse of gamma_ij only to ~eps kappa_g, and S_i was
+            // formed through gamma_ij (S_i = h W gamma_ij V^j), so S^2 carries that error too
+            // (kappa_g ~ 17 at 1.01 r_H in Boyer-Lindquist, a = 0.9; 1 on Minkowski).
+            let big = |m: &[[f64; 3]; 3]| m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+            let kappa_g = (big(&split.gamma_dn) * big(&split.gamma_up)).max(1.0);
             let delta_d = 4.0
                 * f64::EPSILON
                 * ((e.abs() + beta_s_mag) / split.alpha
                     + e_hat.abs()
-                    + s2_mag / s.max(f64::MIN_POSITIVE)
+                    + kappa_g * s2_mag / s.max(f64::MIN_POSITIVE)
                     + s);
             let uncertainty = delta_d * sum.abs() / (2.0 * t0.h.max(f64::MIN_POSITIVE));
             if t0.u >= -uncertainty {
