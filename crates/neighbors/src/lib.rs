@@ -1,4 +1,5 @@
-//! Neighbour search for SPH with variable smoothing lengths, on top of kiddo's k-d trees.
+//! Neighbour search for SPH with variable smoothing lengths: linked cells where the search radii
+//! are nearly uniform, kiddo's k-d trees otherwise (both give the same lists).
 //!
 //! # Conventions
 //! - Points are `[f64; D]` in the coordinates the SPH code uses (Cartesian-type, no metric: the
@@ -33,6 +34,7 @@ use kiddo::{ImmutableKdTree, QueryScratch, SquaredEuclidean};
 use rayon::prelude::*;
 
 mod domain;
+mod grid;
 pub use domain::BoxDomain;
 
 /// Errors of the neighbour search; each names the particle, axis and value at fault.
@@ -174,6 +176,34 @@ impl NeighborList {
     }
 }
 
+/// Checks that every coordinate is finite and inside the box along periodic axes.
+fn check_points<const D: usize>(
+    points: &[[f64; D]],
+    domain: &BoxDomain<D>,
+) -> Result<(), NeighborError> {
+    for (p, x) in points.iter().enumerate() {
+        for axis in 0..D {
+            if !x[axis].is_finite() {
+                return Err(NeighborError::NotFinite {
+                    particle: p,
+                    axis,
+                    value: x[axis],
+                });
+            }
+            if domain.periodic[axis] && !(x[axis] >= domain.lo[axis] && x[axis] < domain.hi[axis]) {
+                return Err(NeighborError::OutsidePeriodicBox {
+                    particle: p,
+                    axis,
+                    value: x[axis],
+                    lo: domain.lo[axis],
+                    hi: domain.hi[axis],
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// A k-d tree over points in a [`BoxDomain`], with periodic images of the points near periodic
 /// faces so that a plain radius query finds minimum-image neighbours.
 pub struct Search<const D: usize> {
@@ -205,28 +235,7 @@ impl<const D: usize> Search<D> {
         domain: BoxDomain<D>,
         max_radius: f64,
     ) -> Result<Self, NeighborError> {
-        for (p, x) in points.iter().enumerate() {
-            for axis in 0..D {
-                if !x[axis].is_finite() {
-                    return Err(NeighborError::NotFinite {
-                        particle: p,
-                        axis,
-                        value: x[axis],
-                    });
-                }
-                if domain.periodic[axis]
-                    && !(x[axis] >= domain.lo[axis] && x[axis] < domain.hi[axis])
-                {
-                    return Err(NeighborError::OutsidePeriodicBox {
-                        particle: p,
-                        axis,
-                        value: x[axis],
-                        lo: domain.lo[axis],
-                        hi: domain.hi[axis],
-                    });
-                }
-            }
-        }
+        check_points(points, &domain)?;
         domain.check_radius(max_radius)?;
         let mut pts: Vec<[f64; D]> = points.to_vec();
         let mut origin: Vec<u32> = (0..points.len())
@@ -327,6 +336,52 @@ pub fn build_neighbor_list<const D: usize>(
         }
         h_max = h_max.max(hp);
     }
+    check_points(points, &domain)?;
+    domain.check_radius(support * h_max)?;
+    // Nearly uniform radii: linked cells give the symmetric rows in one pass. Otherwise (or
+    // where the cells would waste too many tests) the k-d tree. Both give the same lists.
+    let reach: Vec<f64> = h.iter().map(|&hp| support * hp).collect();
+    if let Some(list) = grid::build(points, &reach, &domain, Some(grid::GRID_MAX_WASTE)) {
+        return Ok(list);
+    }
+    let search = Search::new(points, domain, support * h_max)?;
+    build_neighbor_list_with(&search, points, h, support)
+}
+
+/// As [`build_neighbor_list`], through linked cells wherever they apply, however many distance
+/// tests they waste: `Ok(None)` only where they do not apply (a periodic axis shorter than three
+/// cells of the largest radius, a grid far larger than the particle count).
+/// [`build_neighbor_list`] takes them only where they waste at most a set factor of tests per
+/// list entry. For tests and benchmarks; the lists are the same.
+pub fn build_neighbor_list_grid<const D: usize>(
+    points: &[[f64; D]],
+    h: &[f64],
+    support: f64,
+    domain: BoxDomain<D>,
+) -> Result<Option<NeighborList>, NeighborError> {
+    assert_eq!(points.len(), h.len(), "one smoothing length per point");
+    let mut h_max = 0.0f64;
+    for (p, &hp) in h.iter().enumerate() {
+        if !(hp.is_finite() && hp > 0.0) {
+            return Err(NeighborError::BadSmoothingLength { particle: p, h: hp });
+        }
+        h_max = h_max.max(hp);
+    }
+    check_points(points, &domain)?;
+    domain.check_radius(support * h_max)?;
+    let reach: Vec<f64> = h.iter().map(|&hp| support * hp).collect();
+    Ok(grid::build(points, &reach, &domain, None))
+}
+
+/// As [`build_neighbor_list`], always through the k-d tree (for comparisons and benchmarks;
+/// the lists are the same).
+pub fn build_neighbor_list_tree<const D: usize>(
+    points: &[[f64; D]],
+    h: &[f64],
+    support: f64,
+    domain: BoxDomain<D>,
+) -> Result<NeighborList, NeighborError> {
+    let h_max = h.iter().copied().fold(0.0f64, f64::max);
     let search = Search::new(points, domain, support * h_max)?;
     build_neighbor_list_with(&search, points, h, support)
 }

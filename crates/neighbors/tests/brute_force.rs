@@ -1,7 +1,11 @@
 //! The neighbour lists equal an O(N^2) brute-force search, with open and periodic axes, random
-//! smoothing lengths, in D = 1, 2, 3; and do not depend on the number of threads.
+//! smoothing lengths, in D = 1, 2, 3, through both search paths (linked cells for nearly
+//! uniform radii, the k-d tree otherwise); and do not depend on the number of threads.
 
-use grsph_neighbors::{BoxDomain, NeighborError, build_neighbor_list};
+use grsph_neighbors::{
+    BoxDomain, NeighborError, build_neighbor_list, build_neighbor_list_grid,
+    build_neighbor_list_tree,
+};
 use proptest::prelude::*;
 
 /// Brute force: b != a with minimum-image |r_ab| < R max(h_a, h_b).
@@ -49,6 +53,73 @@ fn cloud() -> impl Strategy<Value = Vec<(f64, [f64; 3])>> {
     )
 }
 
+/// Through the cells, which must apply (nearly uniform radii), and through the tree: both equal
+/// the brute force.
+fn check_both<const D: usize>(raw: &[(f64, [f64; 3])], periodic: [bool; D], support: f64) {
+    let dom = BoxDomain::new([0.0; D], [1.0; D], periodic);
+    let pts: Vec<[f64; D]> = raw
+        .iter()
+        .map(|(_, x)| core::array::from_fn(|k| x[k]))
+        .collect();
+    let h: Vec<f64> = raw.iter().map(|(h, _)| *h).collect();
+    let expect = brute(&pts, &h, support, &dom);
+    let grid = build_neighbor_list_grid(&pts, &h, support, dom)
+        .expect("valid input")
+        .expect("nearly uniform radii take the cells");
+    let tree = build_neighbor_list_tree(&pts, &h, support, dom).expect("valid input");
+    for (a, row) in expect.iter().enumerate() {
+        assert_eq!(grid.neighbors(a), row.as_slice(), "cells, particle {a}");
+        assert_eq!(tree.neighbors(a), row.as_slice(), "tree, particle {a}");
+    }
+}
+
+/// `n` points with h in [h0, 1.15 h0] (the spread of smoothing lengths in a smooth flow), a few
+/// of them on the box's faces (0 and the largest double below 1).
+fn uniform_cloud(
+    n: std::ops::Range<usize>,
+    h0: f64,
+) -> impl Strategy<Value = Vec<(f64, [f64; 3])>> {
+    let coord = prop_oneof![
+        8 => 0.0..1.0f64,
+        1 => Just(0.0),
+        1 => Just(1.0 - f64::EPSILON / 2.0),
+    ];
+    prop::collection::vec((h0..1.15 * h0, [coord.clone(), coord.clone(), coord]), n)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    // Cells of half the largest radius (five per radius span along each axis) where the box
+    // has room for them: 1D with 20 cells, 2D with 400.
+    #[test]
+    fn cells_equal_brute_force_1d(c in uniform_cloud(30..200, 0.04), p in any::<bool>()) {
+        check_both::<1>(&c, [p], 2.0);
+    }
+
+    #[test]
+    fn cells_equal_brute_force_2d(c in uniform_cloud(60..400, 0.04), p in [any::<bool>(), any::<bool>()]) {
+        check_both::<2>(&c, p, 2.0);
+    }
+
+    // Cells of the largest radius where an axis is periodic (four per axis: radii 0.21-0.24 in
+    // the unit box, too wide for five half-radius cells); half-radius cells where all are open.
+    #[test]
+    fn cells_equal_brute_force_3d_wide(c in uniform_cloud(200..400, 0.105), p in [any::<bool>(), any::<bool>(), any::<bool>()]) {
+        check_both::<3>(&c, p, 2.0);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(8))]
+
+    // Cells of half the largest radius in 3D (21^3 cells: at least 1150 points).
+    #[test]
+    fn cells_equal_brute_force_3d(c in uniform_cloud(1200..1600, 0.04), p in [any::<bool>(), any::<bool>(), any::<bool>()]) {
+        check_both::<3>(&c, p, 2.0);
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -87,6 +158,20 @@ fn identical_for_one_and_two_threads() {
             .install(|| build_neighbor_list(&pts, &h, 2.0, dom).unwrap())
     };
     assert_eq!(run(1), run(2));
+    // And through the cells (nearly uniform radii: the search takes them).
+    let h: Vec<f64> = (0..3000)
+        .map(|_| 0.035 + 0.004 * rng.random::<f64>())
+        .collect();
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| build_neighbor_list_grid(&pts, &h, 2.0, dom).unwrap())
+    };
+    let one = run(1);
+    assert!(one.is_some(), "nearly uniform radii take the cells");
+    assert_eq!(one, run(2));
 }
 
 #[test]

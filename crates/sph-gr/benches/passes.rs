@@ -7,7 +7,8 @@
 //! (three right-hand sides, the Courant step, particles moving, candidate lists rebuilt when
 //! their skin is used up), the figure the per-particle-step targets refer to. Run
 //! single-threaded for per-particle figures: `RAYON_NUM_THREADS=1 cargo bench -p grsph-sph-gr`;
-//! the group name carries the thread count.
+//! the group name carries the thread count. `rebuild_density` less `density` is the cost of one
+//! candidate-list rebuild.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use grsph_integrate::{TimestepControl, Workspace, ssp_rk3_from};
@@ -121,6 +122,14 @@ fn bench_config<M: Metric, K: Kernel>(
     eprintln!("{label}: {n} particles, {exact:.1} neighbours within R h_a, {listed:.1} listed");
     group.bench_function(format!("density/{label}"), |b| {
         b.iter(|| sys.density(black_box(&st)).unwrap())
+    });
+    // A density pass that rebuilds the candidate lists first: the rebuild's cost is this less
+    // `density` (the lists and the h iteration come out the same).
+    group.bench_function(format!("rebuild_density/{label}"), |b| {
+        b.iter(|| {
+            sys.invalidate_neighbour_lists();
+            sys.density(black_box(&st)).unwrap()
+        })
     });
     group.bench_function(format!("con2prim/{label}"), |b| {
         b.iter(|| sys.primitives(0.0, black_box(&st), &mut out).unwrap())
