@@ -340,7 +340,25 @@ impl<const D: usize> Grid<D> {
                 let m = self.cells[last];
                 let base = id * m;
                 let c = coord[last];
-                let (lo, hi) = (c as isize - self.span as isize, (c + self.span) as isize);
+                let span = self.span as isize;
+                // Only the cells along the last axis that meet the chord of the ball through
+                // this run: |x_last - x_b,last| < sqrt(cut^2 - d2). A millionth of a cell of
+                // margin covers the rounding of the cell indices (of the images too).
+                let half = (cut * cut - d2).sqrt();
+                let t = |y: f64| (y - self.lo[last]) / self.width[last];
+                let first = (t(x[last] - half) - 1e-6).floor();
+                let end = (t(x[last] + half) + 1e-6).floor();
+                let ci = c as isize;
+                let lo = if first > (ci - span) as f64 {
+                    (first as isize).min(ci)
+                } else {
+                    ci - span
+                };
+                let hi = if end < (ci + span) as f64 {
+                    (end as isize).max(ci)
+                } else {
+                    ci + span
+                };
                 let run = |from: usize, to: usize| {
                     (
                         self.start[base + from] as usize,
