@@ -319,6 +319,27 @@ impl<const D: usize> Search<D> {
     }
 }
 
+/// Checks the points (finite, inside periodic boxes), the smoothing lengths (finite, positive)
+/// and the largest radius (below half a periodic box); returns the largest h.
+fn check_inputs<const D: usize>(
+    points: &[[f64; D]],
+    h: &[f64],
+    support: f64,
+    domain: &BoxDomain<D>,
+) -> Result<f64, NeighborError> {
+    assert_eq!(points.len(), h.len(), "one smoothing length per point");
+    let mut h_max = 0.0f64;
+    for (p, &hp) in h.iter().enumerate() {
+        if !(hp.is_finite() && hp > 0.0) {
+            return Err(NeighborError::BadSmoothingLength { particle: p, h: hp });
+        }
+        h_max = h_max.max(hp);
+    }
+    check_points(points, domain)?;
+    domain.check_radius(support * h_max)?;
+    Ok(h_max)
+}
+
 /// Builds, for every particle a, the sorted list of b != a with |r_ab| < max(R h_a, R h_b),
 /// where `support` is R (the kernel's support in units of h). Parallel over particles; the
 /// result is identical for any number of threads.
@@ -328,16 +349,7 @@ pub fn build_neighbor_list<const D: usize>(
     support: f64,
     domain: BoxDomain<D>,
 ) -> Result<NeighborList, NeighborError> {
-    assert_eq!(points.len(), h.len(), "one smoothing length per point");
-    let mut h_max = 0.0f64;
-    for (p, &hp) in h.iter().enumerate() {
-        if !(hp.is_finite() && hp > 0.0) {
-            return Err(NeighborError::BadSmoothingLength { particle: p, h: hp });
-        }
-        h_max = h_max.max(hp);
-    }
-    check_points(points, &domain)?;
-    domain.check_radius(support * h_max)?;
+    let h_max = check_inputs(points, h, support, &domain)?;
     // Nearly uniform radii: linked cells give the symmetric rows in one pass. Otherwise (or
     // where the cells would waste too many tests) the k-d tree. Both give the same lists.
     let reach: Vec<f64> = h.iter().map(|&hp| support * hp).collect();
@@ -359,16 +371,7 @@ pub fn build_neighbor_list_grid<const D: usize>(
     support: f64,
     domain: BoxDomain<D>,
 ) -> Result<Option<NeighborList>, NeighborError> {
-    assert_eq!(points.len(), h.len(), "one smoothing length per point");
-    let mut h_max = 0.0f64;
-    for (p, &hp) in h.iter().enumerate() {
-        if !(hp.is_finite() && hp > 0.0) {
-            return Err(NeighborError::BadSmoothingLength { particle: p, h: hp });
-        }
-        h_max = h_max.max(hp);
-    }
-    check_points(points, &domain)?;
-    domain.check_radius(support * h_max)?;
+    check_inputs(points, h, support, &domain)?;
     let reach: Vec<f64> = h.iter().map(|&hp| support * hp).collect();
     Ok(grid::build(points, &reach, &domain, None))
 }
@@ -381,7 +384,7 @@ pub fn build_neighbor_list_tree<const D: usize>(
     support: f64,
     domain: BoxDomain<D>,
 ) -> Result<NeighborList, NeighborError> {
-    let h_max = h.iter().copied().fold(0.0f64, f64::max);
+    let h_max = check_inputs(points, h, support, &domain)?;
     let search = Search::new(points, domain, support * h_max)?;
     build_neighbor_list_with(&search, points, h, support)
 }
