@@ -9,8 +9,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The sums run over cached candidate lists (`self.neighbors`): for each a, every b with
     /// |r_ab| < max(C_a, C_b) at the positions of the last rebuild, where the reach is
     /// C_a = (1 + skin) R h_a. They stay complete (every b with |r_ab| < max(R h_a, R h_b) is
-    /// listed) while R h_a + 2 d_max <= C_a for every a, d_max being the largest displacement
-    /// since the rebuild; the lists are rebuilt from a k-d tree when that fails. Kernel terms of
+    /// listed) while R h_a + d_a + d_max <= C_a for every a, d_a being a's displacement since
+    /// the rebuild and d_max the largest; the lists are rebuilt when that fails. Kernel terms of
     /// listed pairs beyond both supports are exactly zero and the lists are sorted, so every sum
     /// is bitwise the one over the exact neighbours, whenever the lists were built.
     pub fn density(&mut self, state: &State) -> Result<(), SphError> {
@@ -50,7 +50,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 rebuilt += 1;
                 fresh = true;
             }
-            let d_max = self.cache.max_displacement(&self.points, &self.domain);
+            let d_max = self.cache.displacements(&self.points, &self.domain);
             let this = &*self;
             // After a rebuild that some particles asked for, the others keep their roots: a
             // converged iteration's sums ran over its exact support sets, so solving it again
@@ -187,7 +187,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// root is bracketed. F < 0 as h -> 0 (only the
     /// self-contribution, checked in `new`) and F > 0 for h large enough, so a root exists.
     /// The sums run over the cached candidates; a root beyond their reach
-    /// (R h + 2 d_max > C_a) asks for a rebuild.
+    /// (R h + d_a + d_max > C_a) asks for a rebuild.
     pub(super) fn solve_h(&self, a: usize, d_max: f64, guess: f64) -> HSolution {
         SCRATCH.with_borrow_mut(|sc| self.solve_h_with(a, d_max, guess, sc))
     }
@@ -203,8 +203,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let nu_a = self.nu[a];
         let eta_d = self.params.eta.powi(D as i32);
         let mut h = guess;
-        // h may reach h_limit before the lists stop covering its support.
-        let h_limit = (self.cache.reach[a] - 2.0 * d_max) / support;
+        // h may reach h_limit before the lists stop covering its support: every b that came
+        // within R h_a moved at most d_max, a itself moved d_a, so b was within
+        // R h_a + d_a + d_max <= C_a at the rebuild, and listed. (Pairs within R h_b are b's
+        // own condition.) Per particle, so that a few fast particles use up only their own
+        // margin and half of everyone else's, not all of it.
+        let h_limit = (self.cache.reach[a] - self.cache.moved[a] - d_max) / support;
         if !(h <= h_limit) {
             return HSolution::need_reach(h, guess);
         }
@@ -433,6 +437,8 @@ pub(crate) struct CandidateCache<const D: usize> {
     capped: bool,
     /// Number of rebuilds so far.
     rebuilds: u64,
+    /// Each particle's displacement since the rebuild (at the last density pass).
+    moved: Vec<f64>,
 }
 
 impl<const D: usize> CandidateCache<D> {
@@ -444,16 +450,18 @@ impl<const D: usize> CandidateCache<D> {
         self.origin.clear();
     }
 
-    /// The largest (minimum-image) displacement since the rebuild.
-    fn max_displacement(&self, points: &[[f64; D]], domain: &BoxDomain<D>) -> f64 {
-        points
-            .par_iter()
-            .zip(self.origin.par_iter())
-            .map(|(x, x0)| {
+    /// Each particle's (minimum-image) displacement since the rebuild, into `self.moved`, and
+    /// the largest of them.
+    fn displacements(&mut self, points: &[[f64; D]], domain: &BoxDomain<D>) -> f64 {
+        self.moved.resize(points.len(), 0.0);
+        self.moved
+            .par_iter_mut()
+            .zip(points.par_iter().zip(self.origin.par_iter()))
+            .map(|(m, (x, x0))| {
                 let d = domain.separation(x, x0);
-                d.iter().map(|c| c * c).sum::<f64>()
+                *m = d.iter().map(|c| c * c).sum::<f64>().sqrt();
+                *m
             })
             .reduce(|| 0.0, f64::max)
-            .sqrt()
     }
 }
