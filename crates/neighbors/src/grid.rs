@@ -24,6 +24,10 @@ pub(crate) const GRID_MAX_WASTE: f64 = 10.0;
 /// does not depend on the number of threads.
 const CHUNK: usize = 512;
 
+/// Chunks per wave of the assembly (see `build`): 64 x 512 rows, about 6 MB of rows in flight
+/// at 173 entries per row, whatever the particle count.
+const WAVE: usize = 64;
+
 /// The cells: counts sorted by cell, particle indices and positions in cell order.
 struct Grid<const D: usize> {
     /// Cells per axis.
@@ -205,76 +209,82 @@ pub(crate) fn build<const D: usize>(
         return None;
     }
 
-    // Rows in fixed chunks of particles, assembled in order.
-    let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|chunk| {
-            let range = chunk * CHUNK..((chunk + 1) * CHUNK).min(n);
-            let mut lens = Vec::with_capacity(range.len());
-            let mut flat = Vec::new();
-            let mut row: Vec<u32> = Vec::new();
-            let mut runs: Vec<(usize, usize, [f64; D])> = Vec::new();
-            let mut r2 = [0.0f64; 64];
-            let mut keep = [false; 64];
-            for a in range {
-                let xa = points[a];
-                let ca = reach[a];
-                let home = grid.coords(&xa);
-                runs.clear();
-                let mut around = 0;
-                let cut = ca.max(c_max);
-                grid.for_each_run(&home, &xa, cut, |s, e, xs| {
-                    around += e - s;
-                    runs.push((s, e, xs));
-                });
-                row.resize(around, 0);
-                let mut len = 0;
-                for &(s, e, xs) in &runs {
-                    // Distance tests in lanes (no branch), then a branch-free compaction.
-                    for base in (s..e).step_by(64) {
-                        let m = (e - base).min(64);
-                        let (r2, keep) = (&mut r2[..m], &mut keep[..m]);
-                        let d0 = &grid.pos[0][base..base + m];
-                        for (acc, &xb) in r2.iter_mut().zip(d0) {
-                            let d = xs[0] - xb;
-                            *acc = d * d;
-                        }
-                        for k in 1..D {
-                            let xk = &grid.pos[k][base..base + m];
-                            for (acc, &xb) in r2.iter_mut().zip(xk) {
-                                let d = xs[k] - xb;
-                                *acc += d * d;
-                            }
-                        }
-                        for ((kp, &q), &cb) in
-                            keep.iter_mut().zip(&*r2).zip(&grid.reach[base..base + m])
-                        {
-                            let cm = ca.max(cb);
-                            *kp = q < cm * cm;
-                        }
-                        for (&kp, &b) in keep.iter().zip(&grid.order[base..base + m]) {
-                            row[len] = b;
-                            len += usize::from(kp & (b as usize != a));
+    // Rows in fixed chunks of particles, assembled in order, a wave of chunks at a time: the
+    // rows in flight are bounded by the wave, not by the particle count, so a rebuild holds
+    // little more than the finished list. The list is reserved for the expected entries with a
+    // 10% margin (no more than the candidates tested); beyond that it grows as a Vec does.
+    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.push(0);
+    let mut indices: Vec<u32> = Vec::with_capacity((1.1 * expected + n as f64).min(tests) as usize);
+    let chunk_rows = |chunk: usize| -> (Vec<u32>, Vec<u32>) {
+        let range = chunk * CHUNK..((chunk + 1) * CHUNK).min(n);
+        let mut lens = Vec::with_capacity(range.len());
+        let mut flat = Vec::new();
+        let mut row: Vec<u32> = Vec::new();
+        let mut runs: Vec<(usize, usize, [f64; D])> = Vec::new();
+        let mut r2 = [0.0f64; 64];
+        let mut keep = [false; 64];
+        for a in range {
+            let xa = points[a];
+            let ca = reach[a];
+            let home = grid.coords(&xa);
+            runs.clear();
+            let mut around = 0;
+            let cut = ca.max(c_max);
+            grid.for_each_run(&home, &xa, cut, |s, e, xs| {
+                around += e - s;
+                runs.push((s, e, xs));
+            });
+            row.resize(around, 0);
+            let mut len = 0;
+            for &(s, e, xs) in &runs {
+                // Distance tests in lanes (no branch), then a branch-free compaction.
+                for base in (s..e).step_by(64) {
+                    let m = (e - base).min(64);
+                    let (r2, keep) = (&mut r2[..m], &mut keep[..m]);
+                    let d0 = &grid.pos[0][base..base + m];
+                    for (acc, &xb) in r2.iter_mut().zip(d0) {
+                        let d = xs[0] - xb;
+                        *acc = d * d;
+                    }
+                    for k in 1..D {
+                        let xk = &grid.pos[k][base..base + m];
+                        for (acc, &xb) in r2.iter_mut().zip(xk) {
+                            let d = xs[k] - xb;
+                            *acc += d * d;
                         }
                     }
+                    for ((kp, &q), &cb) in
+                        keep.iter_mut().zip(&*r2).zip(&grid.reach[base..base + m])
+                    {
+                        let cm = ca.max(cb);
+                        *kp = q < cm * cm;
+                    }
+                    for (&kp, &b) in keep.iter().zip(&grid.order[base..base + m]) {
+                        row[len] = b;
+                        len += usize::from(kp & (b as usize != a));
+                    }
                 }
-                let kept = &mut row[..len];
-                kept.sort_unstable();
-                flat.extend_from_slice(kept);
-                lens.push(len as u32);
             }
-            (lens, flat)
-        })
-        .collect();
-    let total: usize = chunks.iter().map(|c| c.1.len()).sum();
-    let mut offsets = Vec::with_capacity(n + 1);
-    let mut indices = Vec::with_capacity(total);
-    offsets.push(0);
-    for (lens, flat) in &chunks {
-        for &l in lens {
-            offsets.push(offsets.last().copied().unwrap_or(0) + l as usize);
+            let kept = &mut row[..len];
+            kept.sort_unstable();
+            flat.extend_from_slice(kept);
+            lens.push(len as u32);
         }
-        indices.extend_from_slice(flat);
+        (lens, flat)
+    };
+    let chunks = n.div_ceil(CHUNK);
+    for wave in (0..chunks).step_by(WAVE) {
+        let rows: Vec<(Vec<u32>, Vec<u32>)> = (wave..(wave + WAVE).min(chunks))
+            .into_par_iter()
+            .map(chunk_rows)
+            .collect();
+        for (lens, flat) in &rows {
+            for &l in lens {
+                offsets.push(offsets.last().copied().unwrap_or(0) + l as usize);
+            }
+            indices.extend_from_slice(flat);
+        }
     }
     Some(crate::NeighborList { offsets, indices })
 }

@@ -454,17 +454,23 @@ fn symmetrise(gather: &[Vec<u32>]) -> NeighborList {
             fill[b as usize] += 1;
         }
     }
-    // Rows of the transpose are sorted because a increases monotonically above.
-    let rows: Vec<Vec<u32>> = (0..n)
-        .into_par_iter()
-        .map(|a| merge_sorted(&gather[a], &transposed[counts[a]..counts[a + 1]]))
-        .collect();
+    // Rows of the transpose are sorted because a increases monotonically above. Merged a wave
+    // of rows at a time, so that the merged rows in flight stay bounded. Each row holds at least
+    // its gather entries, so the list is reserved for their total plus an eighth (near-uniform
+    // radii need little more), growing as a Vec does beyond that.
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0);
-    let mut indices = Vec::with_capacity(rows.iter().map(Vec::len).sum());
-    for row in rows {
-        indices.extend_from_slice(&row);
-        offsets.push(indices.len());
+    let mut indices = Vec::with_capacity(counts[n] + counts[n] / 8);
+    const ROWS_PER_WAVE: usize = 1 << 15;
+    for first in (0..n).step_by(ROWS_PER_WAVE) {
+        let rows: Vec<Vec<u32>> = (first..(first + ROWS_PER_WAVE).min(n))
+            .into_par_iter()
+            .map(|a| merge_sorted(&gather[a], &transposed[counts[a]..counts[a + 1]]))
+            .collect();
+        for row in rows {
+            indices.extend_from_slice(&row);
+            offsets.push(indices.len());
+        }
     }
     NeighborList { offsets, indices }
 }

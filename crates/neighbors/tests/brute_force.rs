@@ -174,6 +174,30 @@ fn identical_for_one_and_two_threads() {
     assert_eq!(one, run(2));
 }
 
+/// Both paths assemble their rows a wave at a time (the cells 64 x 512 rows, the tree's merge
+/// 32768): with 70,000 points the waves' seams fall inside the set, and the two paths, which
+/// share no assembly code, must still agree row for row (a brute force is too slow at this size).
+#[test]
+fn cells_equal_tree_across_assembly_waves() {
+    use rand::{RngExt, SeedableRng};
+    let n = 70_000;
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+    let pts: Vec<[f64; 3]> = (0..n)
+        .map(|_| [rng.random(), rng.random(), rng.random()])
+        .collect();
+    let h: Vec<f64> = (0..n)
+        .map(|_| 0.024 + 0.002 * rng.random::<f64>())
+        .collect();
+    let dom = BoxDomain::new([0.0; 3], [1.0; 3], [true, true, false]);
+    let cells = build_neighbor_list_grid(&pts, &h, 2.0, dom)
+        .unwrap()
+        .expect("nearly uniform radii take the cells");
+    let tree = build_neighbor_list_tree(&pts, &h, 2.0, dom).unwrap();
+    assert_eq!(cells.len(), n);
+    assert!(cells.total() > 20 * n, "about 30 entries per row");
+    assert_eq!(cells, tree);
+}
+
 #[test]
 fn bad_input_is_an_error_naming_the_value() {
     let dom = BoxDomain::new([0.0], [1.0], [true]);

@@ -137,6 +137,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// below half a periodic box), from a k-d tree over the current positions.
     pub(super) fn rebuild_candidates(&mut self, widen: f64) -> Result<(), SphError> {
         let support = K::SUPPORT;
+        // The old lists go first (a rebuild then holds one set of lists, not two), and stay
+        // invalid should the build fail.
+        self.cache.invalidate();
+        self.neighbors = NeighborList::default();
         let cap = self.cap_radius(f64::INFINITY);
         let grow = (1.0 + self.params.skin) * widen;
         let mut capped = false;

@@ -54,7 +54,6 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     cache: CandidateCache<D>,
     h_work: Work<HSolution>,
     prim_work: Work<Result<PrimOut, SphError>>,
-    drift_work: Work<Result<[f64; 3], SphError>>,
     /// Scratch rates for the primitives pass that ends a leapfrog step.
     finish_work: State,
     /// The time of the last density pass of [`Sph::rhs`]: `derived.n_comp` and
@@ -144,7 +143,6 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             cache: CandidateCache::default(),
             h_work: Work::default(),
             prim_work: Work::default(),
-            drift_work: Work::default(),
             finish_work: State::default(),
             density_time: 0.0,
             h_rates: HRates::default(),

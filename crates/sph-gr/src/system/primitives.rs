@@ -17,16 +17,44 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if !M::IS_STATIC {
             crate::passes::bump(|c| c.dtg += 1);
         }
-        let params = self.params.con2prim;
+        // In blocks of PRIM_BLOCK particles: con2prim in parallel into a block-sized buffer,
+        // then copied into the derived arrays in order (the first failure in index order is
+        // reported, whatever the threads), so the buffer does not grow with the particle count.
         let mut results = std::mem::take(&mut self.prim_work.0);
-        results.resize_with(n, || {
+        results.resize_with(n.min(PRIM_BLOCK), || {
             Err(SphError::SizeMismatch {
                 state: 0,
                 particles: 0,
             })
         });
-        let this = &*self;
-        results.par_iter_mut().enumerate().for_each(|(a, slot)| {
+        results.truncate(n.min(PRIM_BLOCK));
+        self.derived.cold_limit_count = 0;
+        self.derived.con2prim_iterations = 0;
+        for first in (0..n).step_by(PRIM_BLOCK) {
+            let last = (first + PRIM_BLOCK).min(n);
+            let block = &mut results[..last - first];
+            self.primitives_block(t, state, first, block);
+            if let Err(e) = self.store_primitives(first, block, out) {
+                self.prim_work.0 = results;
+                return Err(e);
+            }
+        }
+        self.prim_work.0 = results;
+        Ok(())
+    }
+
+    /// con2prim and the metric data of particles `first..first + block.len()`, into `block`.
+    fn primitives_block(
+        &self,
+        t: f64,
+        state: &State,
+        first: usize,
+        block: &mut [Result<PrimOut, SphError>],
+    ) {
+        let params = self.params.con2prim;
+        let this = self;
+        block.par_iter_mut().enumerate().for_each(|(i, slot)| {
+            let a = first + i;
             *slot = (|| {
                 let s = this;
                 let m = evaluate_at(&s.metric, t, state, a)?;
@@ -98,20 +126,29 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 })
             })();
         });
+    }
+
+    /// Copies a block of [`Sph::primitives_block`] results into the derived arrays and the
+    /// gravity rates of `out`; stops at the first failure.
+    fn store_primitives(
+        &mut self,
+        first: usize,
+        block: &mut [Result<PrimOut, SphError>],
+        out: &mut State,
+    ) -> Result<(), SphError> {
         let d = &mut self.derived;
-        d.cold_limit_count = 0;
-        d.con2prim_iterations = 0;
-        for a in 0..n {
-            let o = match &results[a] {
+        for (i, slot) in block.iter_mut().enumerate() {
+            let a = first + i;
+            let o = match slot {
                 Ok(o) => *o,
                 Err(_) => {
                     let placeholder = Err(SphError::SizeMismatch {
                         state: 0,
                         particles: 0,
                     });
-                    let e = std::mem::replace(&mut results[a], placeholder);
-                    self.prim_work.0 = results;
-                    return Err(e.expect_err("matched Err above"));
+                    return Err(
+                        std::mem::replace(slot, placeholder).expect_err("matched Err above")
+                    );
                 }
             };
             d.n[a] = o.prim.n;
@@ -141,10 +178,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             // eq. (39): de/dt gets -(sqrt(-g) / 2N) T^{mu nu} d_t g_{mu nu}.
             out.e[a] = -o.grav_t;
         }
-        self.prim_work.0 = results;
         Ok(())
     }
 }
+
+/// Particles per block of the primitives pass: large enough that the fork-join per block is
+/// negligible, small enough that the block's results (about 250 bytes each) stay a fixed ~1 MB.
+const PRIM_BLOCK: usize = 4096;
 
 impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, K, E, Dm, D> {
     /// The coordinate velocities v^i at (t, `state`) alone, written into `out.x` (the other
@@ -164,21 +204,24 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
         out.resize(n);
         let params = self.params.con2prim;
-        let mut results = std::mem::take(&mut self.drift_work.0);
-        results.clear();
         let this = &*self;
         let dt_n = t - this.density_time;
-        (0..n)
-            .into_par_iter()
-            .map(|a| {
+        let [x0, x1, x2] = &mut out.x;
+        // Written straight into the rates (no per-particle buffer); of several failures the
+        // first in index order is reported, whatever the threads.
+        let failed = x0
+            .par_iter_mut()
+            .zip(x1.par_iter_mut().zip(x2.par_iter_mut()))
+            .enumerate()
+            .filter_map(|(a, (v0, (v1, v2)))| {
                 let d = &this.derived;
                 let ev = [t, state.x[0][a], state.x[1][a], state.x[2][a]];
-                this.metric
-                    .check_event(&ev)
-                    .map_err(|source| SphError::Metric {
+                if let Err(source) = this.metric.check_event(&ev) {
+                    return Some(SphError::Metric {
                         particle: a,
                         source,
-                    })?;
+                    });
+                }
                 let split = this.metric.split(&ev);
                 let cons = Conserved {
                     n_comp: d.n_comp[a] + dt_n * d.dn_dt[a],
@@ -187,33 +230,27 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 };
                 let guess = d.p_guess[a];
                 let guess = if guess > 0.0 { Some(guess) } else { None };
-                let prim =
-                    con2prim(&this.eos, &cons, &split, guess, &params).map_err(|source| {
-                        SphError::Con2Prim {
-                            particle: a,
-                            source,
-                        }
-                    })?;
-                Ok(prim.v_up)
-            })
-            .collect_into_vec(&mut results);
-        for (a, r) in results.iter_mut().enumerate() {
-            match r {
-                Ok(v) => {
-                    for k in 0..3 {
-                        out.x[k][a] = v[k];
+                match con2prim(&this.eos, &cons, &split, guess, &params) {
+                    Ok(prim) => {
+                        (*v0, *v1, *v2) = (prim.v_up[0], prim.v_up[1], prim.v_up[2]);
+                        None
                     }
+                    Err(source) => Some(SphError::Con2Prim {
+                        particle: a,
+                        source,
+                    }),
                 }
-                Err(_) => {
-                    let placeholder = Ok([0.0; 3]);
-                    let e = std::mem::replace(r, placeholder);
-                    self.drift_work.0 = results;
-                    return Err(e.expect_err("matched Err above"));
+            })
+            .min_by_key(|e| match e {
+                SphError::Metric { particle, .. } | SphError::Con2Prim { particle, .. } => {
+                    *particle
                 }
-            }
+                _ => usize::MAX,
+            });
+        match failed {
+            Some(e) => Err(e),
+            None => Ok(()),
         }
-        self.drift_work.0 = results;
-        Ok(())
     }
 }
 
