@@ -8,9 +8,40 @@ use grsph_io::Snapshot;
 use grsph_io::scene::{EosSpec, ParticlesSpec, Scene};
 use std::path::Path;
 
-/// Peak bytes per particle of a fluid run, rounded up from the measured 5.6-5.7 KiB at 1e5 and
-/// 1e6 particles (M6, 2 threads; `docs/accuracy.md`, cost section).
-pub const FLUID_BYTES_PER_PARTICLE: u64 = 6 * 1024;
+/// Bytes per fluid particle that do not grow with the neighbour number: the state and the
+/// integrator's stages, the derived quantities, the pair loop's packed records, snapshot
+/// buffers. With [`BYTES_PER_LISTED`] this bounds the measured peaks of the 3D box (M6 at
+/// 113 neighbours, 173 listed: 2.75 KiB per particle at 97,336 particles and 2.49 KiB at 1e6,
+/// peak RSS, 2 threads; docs/performance.md, "Memory"), whose model figure is 3.0 KiB.
+pub const FLUID_FIXED_BYTES: f64 = 1024.0;
+
+/// Bytes per listed candidate (the lists reach (1 + skin) R h): 4 for the kept u32 index, times
+/// three for a rebuild through the k-d tree, where the gather rows, their transpose and the
+/// merged lists are alive together (a rebuild on linked cells holds about 1.1 lists).
+pub const BYTES_PER_LISTED: f64 = 12.0;
+
+/// Peak bytes per particle of a fluid run in `d` dimensions with smoothing lengths of `eta`
+/// particle spacings and a kernel of support `support` (in units of h): [`FLUID_FIXED_BYTES`]
+/// plus [`BYTES_PER_LISTED`] per candidate within (1 + skin) R eta spacings (skin 0.15).
+pub fn fluid_bytes_per_particle(d: usize, support: f64, eta: f64) -> f64 {
+    let reach = 1.15 * support * eta;
+    let listed = match d {
+        1 => 2.0 * reach,
+        2 => std::f64::consts::PI * reach * reach,
+        _ => 4.0 / 3.0 * std::f64::consts::PI * reach.powi(3),
+    };
+    FLUID_FIXED_BYTES + BYTES_PER_LISTED * listed
+}
+
+/// [`fluid_bytes_per_particle`] for a scene's dimension and kernel.
+pub fn scene_fluid_bytes_per_particle(scene: &Scene) -> f64 {
+    let d = scene.dimension;
+    let eta = scene
+        .kernel
+        .eta
+        .unwrap_or_else(|| scene.kernel.kind.default_eta(d));
+    fluid_bytes_per_particle(d, crate::setup::kernel_support(scene.kernel.kind), eta)
+}
 
 /// Bytes per dust particle (state, integrator stages, snapshot buffers; no neighbour lists).
 pub const DUST_BYTES_PER_PARTICLE: u64 = 1024;
@@ -90,13 +121,13 @@ pub fn estimate(scene: &Scene) -> Estimate {
         ParticlesSpec::FromSnapshot { .. } => (0.0, "particles.path"),
     };
     let per = if matches!(scene.eos, EosSpec::Dust) {
-        DUST_BYTES_PER_PARTICLE
+        DUST_BYTES_PER_PARTICLE as f64
     } else {
-        FLUID_BYTES_PER_PARTICLE
+        scene_fluid_bytes_per_particle(scene)
     };
     Estimate {
         particles,
-        bytes: particles * per as f64,
+        bytes: particles * per,
         key,
     }
 }
@@ -189,7 +220,7 @@ pub fn preflight(scene: &Scene, file: &str) -> Result<Estimate, RunError> {
             Snapshot::read(Path::new(path)).map_err(|e| named(RunError::Input(e.to_string())))?;
         check_snapshot(scene, path, &snap).map_err(named)?;
         est.particles = snap.len() as f64;
-        est.bytes = est.particles * FLUID_BYTES_PER_PARTICLE as f64;
+        est.bytes = est.particles * scene_fluid_bytes_per_particle(scene);
     }
     check_size(file, &est, available_memory())?;
     // Listed particles and orbits are checked against the spacetime as the run would.

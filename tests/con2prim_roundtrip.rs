@@ -1,7 +1,7 @@
 //! Property: con2prim inverts prim2con on every spacetime, for Lorentz factors 1 to 1e5 and
 //! specific internal energies 1e-10 to 1e4, at events down to 1.01 r_H, to the accuracy the
 //! evolved variables carry. A report test prints the worst round-trip error per decade of W
-//! (`cargo test --test con2prim_roundtrip -- --nocapture`).
+//! (`cargo test --test suite con2prim_roundtrip -- --nocapture`).
 //!
 //! Error bound: at W >> 1 the evolved (e, S) fix A - S ~ h / (2W) only to eps h W absolute, so h,
 //! W and n are recovered to about eps W^2 relative, and u to eps W^2 h absolute

@@ -7,7 +7,7 @@
 //! - L_z = sum_a nu_a (x S_y - y S_x) on axisymmetric spacetimes (pair forces are central; the
 //!   gravity term cancels v^x S_y - v^y S_x by the Killing equation, docs/equations.md 3.7).
 
-mod common;
+use crate::common;
 
 use common::{build, random_cloud};
 use grsph::kernel::{CubicSpline, Kernel};

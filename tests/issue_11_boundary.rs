@@ -10,7 +10,7 @@
 //!   same particles held;
 //! - the scene key is checked.
 
-mod common;
+use crate::common;
 
 use common::{build, opts, random_cloud, read, scene, tmp};
 use grsph::io::{Scene, Snapshot};

@@ -3,7 +3,7 @@
 //! own solution, a family without one says why, and `grsph::compare::against_exact` (what
 //! `grsph info` prints) computes the suite's volume-weighted L1.
 
-mod common;
+use crate::common;
 
 use common::{BOX, blast, first_snapshot, opts, read, scene, tmp};
 use grsph::exact::riemann;

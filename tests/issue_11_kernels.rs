@@ -3,7 +3,7 @@
 //! chosen at run time); these tests check that a black-hole scene with each of them runs, and
 //! that its densities are the kernel sums of the order the scene asked for.
 
-mod common;
+use crate::common;
 
 use common::{first_snapshot, opts, tmp};
 use grsph::io::Snapshot;

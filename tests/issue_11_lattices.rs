@@ -3,7 +3,7 @@
 //! transversally at the uncompressed spacing); close-packed layers interleave. These tests
 //! check the generated geometry and the starting densities, not the evolution.
 
-mod common;
+use crate::common;
 
 use common::first_snapshot;
 use grsph::io::{Scene, Snapshot};

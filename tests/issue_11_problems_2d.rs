@@ -3,7 +3,7 @@
 //! initial data and the refusals; the evolution is the validation suite's (`kelvin_helmholtz_2d`,
 //! `blast_2d`).
 
-mod common;
+use crate::common;
 
 use common::{blast, first_snapshot};
 use grsph::io::Scene;

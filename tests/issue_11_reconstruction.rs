@@ -8,7 +8,7 @@
 //!
 //! Conservation with reconstruction is in tests/conservation.rs.
 
-mod common;
+use crate::common;
 
 use common::{build, random_cloud};
 use grsph::io::Scene;

@@ -2,7 +2,7 @@
 //! budget that closes, a bitwise restart across injections and accretions, and the scene keys'
 //! refusals.
 
-mod common;
+use crate::common;
 
 use grsph::exact::michel::Michel;
 use grsph::io::{Scene, Snapshot};

@@ -4,7 +4,7 @@
 //! checkpoints that restart bit for bit (also across a Morton reordering, after which the
 //! loop re-evaluates the rates itself).
 
-mod common;
+use crate::common;
 
 use common::{Prim, build, opts, read, tmp};
 use grsph::integrate::{LeapfrogParams, Workspace, leapfrog_kdk};

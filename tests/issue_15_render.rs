@@ -3,7 +3,7 @@
 //! count, draw 1D snapshots as profiles, refuse bad options naming them; a run with
 //! `output.render = true` writes a PNG beside every snapshot.
 
-mod common;
+use crate::common;
 
 use common::BOX;
 use grsph::io::{Scene, Snapshot};

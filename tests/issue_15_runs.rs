@@ -5,7 +5,7 @@
 //! snapshot, a restart ending before its snapshot exited 0 silently, setup errors named no key,
 //! U_i = 1e300 and Wendland dust on Kerr were accepted, `--threads 3000` ran without a word).
 
-mod common;
+use crate::common;
 
 use common::{opts, read, scene, tmp};
 use grsph::io::Scene;
@@ -119,21 +119,22 @@ fn impossible_sizes_are_refused_before_allocation_with_the_figure() {
         e.contains("huge.toml") && e.contains("particles.count_left"),
         "{e}"
     );
-    // Memory: 1e6 fluid particles need about 5.9 GiB; on a machine with 1 GiB free the run is
-    // refused, naming both figures.
+    // Memory: 1e6 fluid particles in 3D with M6 at eta = 1 (173 listed) need about 2.9 GiB
+    // by the model; on a machine with 1 GiB free the run is refused, naming both figures.
+    let per = grsph::preflight::fluid_bytes_per_particle(3, 3.0, 1.0);
     let est = Estimate {
         particles: 1e6,
-        bytes: 1e6 * grsph::preflight::FLUID_BYTES_PER_PARTICLE as f64,
+        bytes: 1e6 * per,
         key: "particles.spacing",
     };
     let e = check_size("box.toml", &est, Some(1 << 30))
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("particles.spacing") && e.contains("5.7 GiB") && e.contains("1.0 GiB"),
+        e.contains("particles.spacing") && e.contains("2.9 GiB") && e.contains("1.0 GiB"),
         "{e}"
     );
-    assert!(check_size("box.toml", &est, Some(8 << 30)).is_ok());
+    assert!(check_size("box.toml", &est, Some(4 << 30)).is_ok());
 }
 
 #[test]

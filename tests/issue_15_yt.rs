@@ -3,7 +3,7 @@
 //! support radii, and yt's SPH projection of its density gives the known column density.
 //! yt is installed by the project's test set-up (`cargo xtask ci`), like h5py.
 
-mod common;
+use crate::common;
 
 use common::BOX;
 use grsph::io::Scene;

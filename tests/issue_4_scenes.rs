@@ -2,7 +2,7 @@
 //! scene calls for execute, checkpoints restart bit for bit, snapshots open in h5py, and bad
 //! input gets a clear error naming the file, key and value, with no partial output.
 
-mod common;
+use crate::common;
 
 use common::{opts, tmp};
 use grsph::io::{Scene, Snapshot};

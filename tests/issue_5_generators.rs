@@ -4,7 +4,7 @@
 //! each particle nu = N V with N = sqrt(gamma) W n (Rosswog 2010, eq. 11), and scale all nu by
 //! the lattice's kernel-sum bias so that uniform states start at the scene's n.
 
-mod common;
+use crate::common;
 
 use common::first_snapshot;
 

@@ -7,7 +7,7 @@
 //! The allocation test is `tests/issue_6_no_alloc.rs`, alone in its binary: it counts every
 //! thread's allocations.
 
-mod common;
+use crate::common;
 
 use common::{build, random_cloud};
 use grsph::integrate::{TimestepControl, Workspace, ssp_rk3_from};

@@ -2,7 +2,7 @@
 //! implementation of the special-relativistic equations (40) and (41) of Rosswog (2010), for
 //! random particle sets in D = 1 and D = 3 with Lorentz factors up to 10.
 
-mod common;
+use crate::common;
 
 use common::{build, random_cloud};
 use grsph::kernel::{CubicSpline, Kernel, WendlandC2};

@@ -11,7 +11,7 @@
 //! the largest rate allows for the ~1e-13 relative round-off of h propagated through kernel
 //! derivatives, and con2prim's conditioning at W = 10 (W^2 eps ~ 2e-14).
 
-mod common;
+use crate::common;
 
 use common::{build, random_cloud};
 use grsph::kernel::{CubicSpline, QuinticSpline};

@@ -108,10 +108,13 @@ pub(crate) fn build<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D:
 pub(crate) struct Scratch(std::path::PathBuf);
 
 impl Scratch {
-    /// A fresh folder under the system's temporary folder, named by the process and `name`
-    /// (removed first if an earlier run left it).
+    /// A fresh folder under the system's temporary folder, named by the process, a count of
+    /// the folders made so far and `name` (the tests share one process, and names repeat
+    /// between files); removed first if an earlier run left it.
     pub(crate) fn new(prefix: &str, name: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("{prefix}-{}-{name}", std::process::id()));
+        static MADE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let k = MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let d = std::env::temp_dir().join(format!("{prefix}-{}-{k}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         Self(d)
     }
