@@ -18,6 +18,10 @@ const FIT: (f64, f64) = (1.0, 3.5);
 /// Snapshot interval.
 const EVERY: f64 = 0.1;
 const RESOLUTIONS: [usize; 3] = [32, 64, 128];
+/// The `--quick` subset (CI) runs the first two: the 128-per-length pair is most of the study's
+/// cost (about 5 of its 6 minutes on 2 cores), and the convergence check that needs three levels
+/// is left to the full suite.
+const QUICK_RESOLUTIONS: usize = 2;
 
 /// The scene at `per_length` particles per unit length, with the default dissipation or
 /// with the viscosity and conductivity off (`inviscid`).
@@ -205,12 +209,18 @@ pub(super) fn kh_2d(ctx: &Ctx) -> Result<Section, String> {
         tau * WIDTH
     );
     // Growth rates and amplitude tracks of the two series: [0] default dissipation, [1] none.
+    let levels: &[usize] = if ctx.quick {
+        &RESOLUTIONS[..QUICK_RESOLUTIONS]
+    } else {
+        &RESOLUTIONS
+    };
+    let finest = levels.len() - 1;
     let mut rates = [Vec::new(), Vec::new()];
     let mut tracks = Vec::new();
     let mut unphysical = 0.0;
     for (series, inviscid) in [(0, false), (1, true)] {
         let label = if inviscid { "none" } else { "default" };
-        for &r in &RESOLUTIONS {
+        for &r in levels {
             let name = if inviscid {
                 format!("kh_2d_inviscid_{r}")
             } else {
@@ -240,35 +250,49 @@ pub(super) fn kh_2d(ctx: &Ctx) -> Result<Section, String> {
             tracks.push((format!("{label}, {r} per length"), track));
         }
     }
-    let diffs = |r: &[f64]| ((r[1] - r[0]).abs(), (r[2] - r[1]).abs());
-    let (d1, d2) = diffs(&rates[1]);
-    let p = (d1 / d2).log2();
-    let gaps: Vec<f64> = (0..3).map(|k| (rates[0][k] - rates[1][k]).abs()).collect();
+    let gaps: Vec<f64> = (0..levels.len())
+        .map(|k| (rates[0][k] - rates[1][k]).abs())
+        .collect();
+    let gap_list = gaps
+        .iter()
+        .map(|g| format!("{g:.2e}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let level_list = levels
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(", ");
+    // Three levels give the inviscid series' convergence ratio (the full suite).
+    let converge = (levels.len() == 3).then(|| {
+        let diffs = |r: &[f64]| ((r[1] - r[0]).abs(), (r[2] - r[1]).abs());
+        let (d1, d2) = diffs(&rates[1]);
+        let p = (d1 / d2).log2();
+        let _ = writeln!(
+            sec.body,
+            "\nWithout dissipation the growth rate falls with resolution, by {d1:.2e} and then \
+             {d2:.2e} (observed order {p:.2}{}); with the default dissipation it rises, by {:.2e} \
+             and {:.2e}: the artificial viscosity (its floor alpha_min = 0.1 acts on the sliding \
+             particle rows of the shear) damps the mode by an amount that falls with h, slowly.",
+            if p > 0.3 {
+                format!(
+                    ", Richardson-extrapolated sigma = {:.4}",
+                    rates[1][2] + (rates[1][2] - rates[1][1]) / (2f64.powf(p) - 1.0)
+                )
+            } else {
+                String::new()
+            },
+            diffs(&rates[0]).0,
+            diffs(&rates[0]).1,
+        );
+        d2 / d1
+    });
     let _ = writeln!(
         sec.body,
-        "\nWithout dissipation the growth rate falls with resolution, by {d1:.2e} and then \
-         {d2:.2e} (observed order {p:.2}{}); with the default dissipation it rises, by {:.2e} and \
-         {:.2e}: the artificial viscosity (its floor alpha_min = 0.1 acts on the sliding \
-         particle rows of the shear) damps the mode by an amount that falls with h, slowly. The \
-         two series close on one value: their gap is {:.2e}, {:.2e}, {:.2e} at {}, {} and {} \
-         particles per length, {:.1}% of sigma at the finest.",
-        if p > 0.3 {
-            format!(
-                ", Richardson-extrapolated sigma = {:.4}",
-                rates[1][2] + (rates[1][2] - rates[1][1]) / (2f64.powf(p) - 1.0)
-            )
-        } else {
-            String::new()
-        },
-        diffs(&rates[0]).0,
-        diffs(&rates[0]).1,
-        gaps[0],
-        gaps[1],
-        gaps[2],
-        RESOLUTIONS[0],
-        RESOLUTIONS[1],
-        RESOLUTIONS[2],
-        100.0 * gaps[2] / rates[1][2]
+        "{}The two series close on one value: their gap is {gap_list} at {level_list} particles \
+         per length, {:.1}% of sigma at the finest.",
+        if converge.is_some() { "" } else { "\n" },
+        100.0 * gaps[finest] / rates[1][finest]
     );
     sec.checks.push(Check::new(
         "vortex-sheet solver, incompressible limit: |sigma / (k v) - 1|",
@@ -278,23 +302,25 @@ pub(super) fn kh_2d(ctx: &Ctx) -> Result<Section, String> {
         "at v = 0.01, c_s = 30 the relativistic and compressible corrections are O(v^2) and \
          O((v/c_s)^2), about 1e-4; the bound checks the reference itself",
     ));
-    sec.checks.push(Check::new(
-        &format!(
-            "no dissipation: |sigma({}) - sigma({})| / |sigma({}) - sigma({})|",
-            RESOLUTIONS[2], RESOLUTIONS[1], RESOLUTIONS[1], RESOLUTIONS[0]
-        ),
-        d2 / d1,
-        Cmp::AtMost,
-        0.5,
-        "the growth rate converges at order >= 1 in the spacing: the layer is smooth, so the \
-         linear phase is a smooth-flow problem (2^-1)",
-    ));
-    for k in 1..3 {
+    if let Some(ratio) = converge {
+        sec.checks.push(Check::new(
+            &format!(
+                "no dissipation: |sigma({}) - sigma({})| / |sigma({}) - sigma({})|",
+                RESOLUTIONS[2], RESOLUTIONS[1], RESOLUTIONS[1], RESOLUTIONS[0]
+            ),
+            ratio,
+            Cmp::AtMost,
+            0.5,
+            "the growth rate converges at order >= 1 in the spacing: the layer is smooth, so the \
+             linear phase is a smooth-flow problem (2^-1)",
+        ));
+    }
+    for k in 1..levels.len() {
         sec.checks.push(Check::new(
             &format!(
                 "gap between the dissipative and inviscid growth rates, {} / {} per length",
-                RESOLUTIONS[k],
-                RESOLUTIONS[k - 1]
+                levels[k],
+                levels[k - 1]
             ),
             gaps[k] / gaps[k - 1],
             Cmp::AtMost,
@@ -305,7 +331,7 @@ pub(super) fn kh_2d(ctx: &Ctx) -> Result<Section, String> {
     }
     sec.checks.push(Check::new(
         "finest growth rate (either series) / vortex-sheet growth rate",
-        rates[0][2].max(rates[1][2]) / sheet,
+        rates[0][finest].max(rates[1][finest]) / sheet,
         Cmp::AtMost,
         1.0,
         "a layer of finite width grows more slowly than the sheet of the same streams (in the \
