@@ -22,9 +22,10 @@ pub const BYTES_PER_LISTED: f64 = 12.0;
 
 /// Peak bytes per particle of a fluid run in `d` dimensions with smoothing lengths of `eta`
 /// particle spacings and a kernel of support `support` (in units of h): [`FLUID_FIXED_BYTES`]
-/// plus [`BYTES_PER_LISTED`] per candidate within (1 + skin) R eta spacings (skin 0.15).
+/// plus [`BYTES_PER_LISTED`] per candidate within (1 + skin) R eta spacings (the solver's
+/// default skin, `SphParams::skin`).
 pub fn fluid_bytes_per_particle(d: usize, support: f64, eta: f64) -> f64 {
-    let reach = 1.15 * support * eta;
+    let reach = (1.0 + grsph_sph_gr::SphParams::default().skin) * support * eta;
     let listed = match d {
         1 => 2.0 * reach,
         2 => std::f64::consts::PI * reach * reach,

@@ -126,15 +126,16 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         })
     }
 
-    /// Forgets the candidate neighbour lists: the next evaluation rebuilds them from a k-d
-    /// tree. Never needed for correctness (the lists check their own validity); for tests and
-    /// for measuring the cost of a rebuild.
+    /// Forgets the candidate neighbour lists: the next evaluation rebuilds them. Never needed
+    /// for correctness (the lists check their own validity); for tests and for measuring the
+    /// cost of a rebuild.
     pub fn invalidate_neighbour_lists(&mut self) {
         self.cache.invalidate();
     }
 
     /// Rebuilds the candidate lists with reach C_a = (1 + skin) R h_a times `widen` (capped
-    /// below half a periodic box), from a k-d tree over the current positions.
+    /// below half a periodic box), over the current positions (linked cells or the k-d tree:
+    /// `grsph_neighbors::build_neighbor_list`).
     pub(super) fn rebuild_candidates(&mut self, widen: f64) -> Result<(), SphError> {
         let support = K::SUPPORT;
         // The old lists go first (a rebuild then holds one set of lists, not two), and stay

@@ -27,7 +27,6 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 particles: 0,
             })
         });
-        results.truncate(n.min(PRIM_BLOCK));
         self.derived.cold_limit_count = 0;
         self.derived.con2prim_iterations = 0;
         for first in (0..n).step_by(PRIM_BLOCK) {
