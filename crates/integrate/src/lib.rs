@@ -11,6 +11,8 @@
 //!   velocities are cheap to get from the state ([`DriftRhs`]): the closing kick's rates are
 //!   the next step's opening kick, evaluated at predicted momenta; order 2 also when the rates
 //!   depend on the momenta and the velocities on the positions.
+//! - [`block_leapfrog`]: [`leapfrog_kdk`] with individual time steps, particles in
+//!   power-of-two bins (module `block`).
 //! - [`TimestepControl`]: dt from a Courant condition, an acceleration criterion, or fixed.
 //!
 //! # Example
@@ -46,6 +48,11 @@
 //! }
 //! assert!((y.0 - (-1.0f64).exp()).abs() < 1e-7);
 //! ```
+
+mod block;
+pub use block::{
+    BlockParams, BlockRhs, BlockStats, BlockWork, MAX_LEVELS, ParticleState, block_leapfrog,
+};
 
 /// A state vector: what the integrators need to form linear combinations.
 pub trait OdeState: Clone {
@@ -114,6 +121,15 @@ pub enum StepError<E> {
         /// Last change.
         change: f64,
     },
+    /// A particle's own time step is below the finest bin of [`block_leapfrog`].
+    StepTooShort {
+        /// The particle.
+        particle: usize,
+        /// The step it allows.
+        dt: f64,
+        /// The finest bin's step.
+        shortest: f64,
+    },
 }
 
 impl<E: core::fmt::Display> core::fmt::Display for StepError<E> {
@@ -127,6 +143,15 @@ impl<E: core::fmt::Display> core::fmt::Display for StepError<E> {
             } => write!(
                 f,
                 "leapfrog {stage} did not converge in {iterations} iterations (last change {change:e})"
+            ),
+            StepError::StepTooShort {
+                particle,
+                dt,
+                shortest,
+            } => write!(
+                f,
+                "particle {particle} allows a time step of {dt:e}, below the finest time bin's \
+                 {shortest:e} (a shorter big step, or more bins, would hold it)"
             ),
         }
     }

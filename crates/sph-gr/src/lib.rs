@@ -51,7 +51,7 @@ pub use params::{
     Limiter, Reconstruction, SphParams,
 };
 pub use state::{Derived, State};
-pub use system::{LANES, PairLoop, PairTerms, Sph, Sym3, char_speeds, permute};
+pub use system::{BlockSystem, LANES, PairLoop, PairTerms, Sph, Sym3, char_speeds, permute};
 
 use grsph_metric::DomainError;
 use grsph_neighbors::NeighborError;

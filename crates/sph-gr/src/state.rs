@@ -201,6 +201,33 @@ impl grsph_integrate::OdeState for State {
     }
 }
 
+/// Particle by particle, for individual time steps (`grsph_integrate::block_leapfrog`).
+impl grsph_integrate::ParticleState for State {
+    fn particles(&self) -> usize {
+        self.len()
+    }
+
+    fn kick_each(&mut self, w: &[f64], rate: &Self) {
+        for (dst, src) in self.arrays_mut().into_iter().zip(rate.arrays()).skip(3) {
+            for ((d, s), &w) in dst.iter_mut().zip(src).zip(w) {
+                if w != 0.0 {
+                    *d += w * s;
+                }
+            }
+        }
+    }
+
+    fn copy_where(&mut self, mask: &[bool], src: &Self) {
+        for (dst, src) in self.arrays_mut().into_iter().zip(src.arrays()) {
+            for ((d, s), &m) in dst.iter_mut().zip(src).zip(mask) {
+                if m {
+                    *d = *s;
+                }
+            }
+        }
+    }
+}
+
 /// Positions are x; momenta are S_i, e and the viscosity parameter.
 impl grsph_integrate::SplitState for State {
     fn drift(&mut self, a: f64, rate: &Self) {

@@ -32,6 +32,16 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let mut work = std::mem::take(&mut self.h_work.0);
         work.clear();
         work.extend(self.derived.h.iter().map(|&h| HSolution::start(h)));
+        // With individual time steps, the inactive particles keep their h, N and Omega (the
+        // h iteration treats them as solved).
+        if !self.active.is_empty() {
+            let d = &self.derived;
+            for (a, slot) in work.iter_mut().enumerate() {
+                if !self.active[a] {
+                    *slot = HSolution::kept(d.h[a], d.n_comp[a], d.omega[a]);
+                }
+            }
+        }
         let result = self.density_into(&mut work);
         self.h_work.0 = work;
         result
@@ -354,6 +364,18 @@ impl HSolution {
             guess,
             status: HStatus::Pending,
             ..Self::default()
+        }
+    }
+
+    /// A solution carried over unchanged (an inactive particle's).
+    fn kept(h: f64, n_comp: f64, omega: f64) -> Self {
+        Self {
+            h,
+            n_comp,
+            omega,
+            guess: h,
+            iterations: 0,
+            status: HStatus::Converged,
         }
     }
 

@@ -159,8 +159,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
 
     /// The frame of a one-sided pair loop: `sums(self, a)` gives particle a's pair sums
     /// (dS_i, de, dN/dt), which are added to `out` (dN/dt stored), in parallel over the
-    /// particles that are not held. A held particle's S and e do not change (the gravity
-    /// sources that `primitives` wrote are dropped too), so it gets zero rates.
+    /// particles that are not held (and, with individual time steps, active). A held
+    /// particle's S and e do not change (the gravity sources that `primitives` wrote are
+    /// dropped too), so it gets zero rates.
     pub(super) fn one_sided<F>(&mut self, out: &mut State, sums: F)
     where
         F: Fn(&Self, usize) -> ([f64; 3], f64, f64) + Sync,
@@ -182,6 +183,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             .into_par_iter()
             .enumerate()
             .for_each(|(a, (s0, s1, s2, e, dn_a))| {
+                // With individual time steps only the active particles' rates are computed
+                // (an inactive one keeps its dN/dt; its other rows are not used).
+                if !this.active.is_empty() && !this.active[a] {
+                    return;
+                }
                 if this.is_held(a) {
                     (*s0, *s1, *s2, *e, *dn_a) = (0.0, 0.0, 0.0, 0.0, 0.0);
                     return;

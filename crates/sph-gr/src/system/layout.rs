@@ -84,6 +84,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.derived.resize(m);
         self.derived.h = h;
         self.derived.p_guess = p_guess;
+        // Per-particle density times (individual time steps) no longer match the particles:
+        // the next evaluation is a full one.
+        self.density_times.clear();
         self.cache.invalidate();
         Ok(m)
     }
@@ -155,6 +158,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if !self.held.is_empty() {
             permute(perm, &mut self.held);
         }
+        self.density_times.clear();
         self.points = pts;
         self.points.clear();
         self.cache.invalidate();

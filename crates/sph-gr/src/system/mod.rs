@@ -12,6 +12,7 @@ use grsph_neighbors::{BoxDomain, NeighborList};
 use rayon::prelude::*;
 use std::marker::PhantomData;
 
+mod block;
 mod density;
 mod forces;
 mod lanes;
@@ -21,6 +22,7 @@ mod primitives;
 use density::*;
 use primitives::*;
 
+pub use block::BlockSystem;
 pub use lanes::{LANES, PairLoop};
 pub use layout::permute;
 pub(crate) use primitives::evaluate_at;
@@ -59,6 +61,11 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     /// The time of the last density pass of [`Sph::rhs`]: `derived.n_comp` and
     /// `derived.dn_dt` belong to it ([`Sph::drift_rates`] extrapolates from it).
     pub density_time: f64,
+    /// With individual time steps ([`Sph::rhs_active`]): the time of each particle's last
+    /// density pass (empty after a full [`Sph::rhs`], when `density_time` is every particle's).
+    density_times: Vec<f64>,
+    /// The particles whose rates the evaluation in progress computes (empty: all).
+    active: Vec<bool>,
     /// The rates d ln N / dt of the last [`Sph::rhs`] and its time, from which the next one
     /// predicts its smoothing-length guesses (see [`Sph::predicted_h`]).
     h_rates: HRates,
@@ -145,6 +152,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             prim_work: Work::default(),
             finish_work: State::default(),
             density_time: 0.0,
+            density_times: Vec::new(),
+            active: Vec::new(),
             h_rates: HRates::default(),
             pack: Work::default(),
             pack_xh: Work::default(),
@@ -230,6 +239,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.predict_h(t);
         self.density(state)?;
         self.density_time = t;
+        self.density_times.clear();
         self.primitives(t, state, out)?;
         if self.reconstructing() {
             self.gradients(state);
@@ -355,15 +365,22 @@ impl HRates {
         }
         let c = -(t - t_n) / D as f64;
         for (h, &r) in h.iter_mut().zip(&self.rate) {
-            // A guess far from the last h would start the iteration far from its root (and one
-            // far above would ask for lists of a needless reach): the guess moves by at most
-            // a factor exp(0.2) = 1.22 either way, several times what one step changes.
-            let g = *h * (c * r).clamp(-MAX_LN_GUESS_STEP, MAX_LN_GUESS_STEP).exp();
-            // A guess only: one that is not a positive number is not used.
-            if g.is_finite() && g > 0.0 {
-                *h = g;
-            }
+            predict_one(h, c, r);
         }
+    }
+}
+
+/// One smoothing-length guess carried along its density rate r = d ln N / dt:
+/// h exp(c r) with c = -(t - t_N) / D.
+#[inline]
+fn predict_one(h: &mut f64, c: f64, r: f64) {
+    // A guess far from the last h would start the iteration far from its root (and one far
+    // above would ask for lists of a needless reach): the guess moves by at most a factor
+    // exp(0.2) = 1.22 either way, several times what one step changes.
+    let g = *h * (c * r).clamp(-MAX_LN_GUESS_STEP, MAX_LN_GUESS_STEP).exp();
+    // A guess only: one that is not a positive number is not used.
+    if g.is_finite() && g > 0.0 {
+        *h = g;
     }
 }
 

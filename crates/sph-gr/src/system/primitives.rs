@@ -190,7 +190,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// rates of `out` are not touched): con2prim per particle with the metric at its position
     /// and the computing-frame density of the last [`Sph::rhs`] extrapolated to `t` at first
     /// order, N + (t - t_N) dN/dt (eq. 19's rate, from the same evaluation), since N needs
-    /// the neighbour sums. Nothing in `self.derived` changes (con2prim starts from the last
+    /// the neighbour sums (with individual time steps, from each particle's own last density
+    /// pass). Nothing in `self.derived` changes (con2prim starts from the last
     /// evaluation's pressures), so the call can be repeated. For the one-evaluation
     /// leapfrog's drift (`grsph_integrate::leapfrog_kdk`).
     pub fn drift_rates(&mut self, t: f64, state: &State, out: &mut State) -> Result<(), SphError> {
@@ -204,7 +205,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         out.resize(n);
         let params = self.params.con2prim;
         let this = &*self;
-        let dt_n = t - this.density_time;
+        let times = &this.density_times;
         let [x0, x1, x2] = &mut out.x;
         // Written straight into the rates (no per-particle buffer); of several failures the
         // first in index order is reported, whatever the threads.
@@ -222,8 +223,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     });
                 }
                 let split = this.metric.split(&ev);
+                let t_n = times.get(a).copied().unwrap_or(this.density_time);
                 let cons = Conserved {
-                    n_comp: d.n_comp[a] + dt_n * d.dn_dt[a],
+                    n_comp: d.n_comp[a] + (t - t_n) * d.dn_dt[a],
                     s_dn: [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]],
                     e: state.e[a],
                 };
