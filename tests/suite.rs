@@ -18,6 +18,7 @@ mod issue_11_lattices;
 mod issue_11_problems_2d;
 mod issue_11_reconstruction;
 mod issue_13_michel;
+mod issue_14_block_steps;
 mod issue_14_leapfrog;
 mod issue_15_render;
 mod issue_15_runs;

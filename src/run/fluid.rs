@@ -203,14 +203,129 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
         ids: start.ids,
         nu: sys.nu.clone(),
     };
+    let block = (scene.integrator.time_bins > 0).then(|| BlockMemory {
+        params: BlockParams {
+            levels: scene.integrator.time_bins,
+            leapfrog: LeapfrogParams::default(),
+        },
+        ..BlockMemory::default()
+    });
     let mut sim = FluidSim {
         sys,
         scene,
         inflow,
         leapfrog: LeapfrogMemory::default(),
         replay_from: start.leapfrog,
+        block,
     };
-    time_loop(scene, opts, passes, from, &mut sim, &mut st)
+    let summary = time_loop(scene, opts, passes, from, &mut sim, &mut st);
+    if let (Some(b), Ok(s)) = (&sim.block, &summary) {
+        // What individual steps did, against every particle stepping at the finest bin's pace
+        // (the global step those bins stand in for, up to the bins' rounding).
+        let t = &b.totals;
+        eprintln!(
+            "grsph: individual time steps: {} big steps, {} evaluations, {} particle updates \
+             ({:.3} of one step for all at the finest bin's rate), {} woken by the limiter, \
+             finest bin {} of {}",
+            s.steps,
+            t.evaluations,
+            t.updates,
+            t.updates as f64 / b.global_updates.max(1.0),
+            t.woken,
+            b.finest,
+            b.params.levels
+        );
+    }
+    summary
+}
+
+/// Individual time steps' memory between big steps.
+#[derive(Default)]
+struct BlockMemory {
+    params: BlockParams,
+    work: BlockWork<State>,
+    /// The start time of the big step whose start-of-step h, N, Omega and dN/dt are kept
+    /// below (a step repeated with halved dt starts from them again: the failed attempt
+    /// overwrote some).
+    start_t: Option<f64>,
+    h: Vec<f64>,
+    n_comp: Vec<f64>,
+    omega: Vec<f64>,
+    dn_dt: Vec<f64>,
+    /// Totals over the run's big steps.
+    totals: BlockStats,
+    finest: u32,
+    /// The particle updates one step for all at each big step's finest bin would have made.
+    global_updates: f64,
+}
+
+/// The fluid as [`block_leapfrog`] sees it: [`BlockSystem`], recording its evaluations with
+/// every particle active (a big step's last) for checkpoints, as [`Kdk`] does.
+struct Blocked<'a, M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> {
+    inner: BlockSystem<'a, M, K, E, Dm, D>,
+    mem: &'a mut LeapfrogMemory,
+}
+
+impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> grsph_integrate::Rhs<State>
+    for Blocked<'_, M, K, E, Dm, D>
+{
+    type Error = grsph_sph_gr::SphError;
+    fn eval(&mut self, t: f64, y: &State, dydt: &mut State) -> Result<(), Self::Error> {
+        self.inner.eval(t, y, dydt)
+    }
+}
+
+impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
+    grsph_integrate::DriftRhs<State> for Blocked<'_, M, K, E, Dm, D>
+{
+    fn drift_rates(&mut self, t: f64, y: &State, dydt: &mut State) -> Result<(), Self::Error> {
+        self.inner.drift_rates(t, y, dydt)
+    }
+    fn velocity_depends_on_position(&self) -> bool {
+        self.inner.velocity_depends_on_position()
+    }
+    fn after_drift(&mut self, y: &mut State) {
+        self.inner.after_drift(y);
+    }
+    fn finish_step(&mut self, t: f64, y: &State) -> Result<(), Self::Error> {
+        self.inner.finish_step(t, y)
+    }
+}
+
+impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
+    grsph_integrate::BlockRhs<State> for Blocked<'_, M, K, E, Dm, D>
+{
+    fn eval_active(
+        &mut self,
+        t: f64,
+        y: &State,
+        active: &[bool],
+        dydt: &mut State,
+    ) -> Result<(), Self::Error> {
+        if active.iter().all(|&a| a) {
+            // A checkpoint after this big step repeats this evaluation from these guesses.
+            let sys = &*self.inner.sys;
+            self.mem.h_before = sys.predicted_h_active(t, active);
+            self.mem.p_before.clone_from(&sys.derived.p_guess);
+            self.mem.evaluated.clone_from(y);
+        }
+        self.inner.eval_active(t, y, active, dydt)
+    }
+    fn drift_rates_where(
+        &mut self,
+        t: f64,
+        y: &State,
+        mask: &[bool],
+        dydt: &mut State,
+    ) -> Result<(), Self::Error> {
+        self.inner.drift_rates_where(t, y, mask, dydt)
+    }
+    fn particle_steps(&self, rates: &State, mask: &[bool], dt: &mut [f64]) {
+        self.inner.particle_steps(rates, mask, dt);
+    }
+    fn for_each_neighbour(&self, a: usize, f: &mut dyn FnMut(usize)) {
+        self.inner.for_each_neighbour(a, f);
+    }
 }
 
 /// The fluid as the time loop drives it: the SPH system, its scene, and Michel's inflow
@@ -222,6 +337,8 @@ struct FluidSim<'s, M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D:
     leapfrog: LeapfrogMemory,
     /// A checkpoint's record of the leapfrog's last evaluation, used once at the restart.
     replay_from: Option<grsph_io::LeapfrogReplay>,
+    /// Individual time steps (`integrator.time_bins` > 0).
+    block: Option<BlockMemory>,
 }
 
 /// The one-evaluation leapfrog's memory between steps.
@@ -286,7 +403,31 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
     }
 
     fn time_step(&self, rates: &State) -> f64 {
-        self.sys.timestep(rates, &control(self.scene))
+        let c = control(self.scene);
+        match &self.block {
+            // The fastest particle's own step times the largest power of two (at most
+            // 2^levels) that the slowest particle's step and max_dt allow: the finest bin is
+            // then the fastest particle's own step, as long as one step for all would be.
+            Some(b) => {
+                let sys = &self.sys;
+                let (lo, hi) = (0..sys.len())
+                    .into_par_iter()
+                    .map(|a| {
+                        let dt = sys.particle_timestep(rates, &c, a);
+                        (dt, dt)
+                    })
+                    .reduce(|| (f64::INFINITY, 0.0), |x, y| (x.0.min(y.0), x.1.max(y.1)));
+                let mut big = lo;
+                for _ in 0..b.params.levels {
+                    if 2.0 * big > hi || 2.0 * big > c.max_dt() {
+                        break;
+                    }
+                    big *= 2.0;
+                }
+                big
+            }
+            None => sys_timestep(&self.sys, rates, &c),
+        }
     }
 
     fn step(
@@ -298,6 +439,37 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
         k0: &mut State,
     ) -> Result<bool, StepError<grsph_sph_gr::SphError>> {
         let kind = self.scene.integrator.kind;
+        if let Some(b) = &mut self.block {
+            let d = &mut self.sys.derived;
+            if b.start_t == Some(t) {
+                d.h.clone_from(&b.h);
+                d.n_comp.clone_from(&b.n_comp);
+                d.omega.clone_from(&b.omega);
+                d.dn_dt.clone_from(&b.dn_dt);
+                self.sys.synchronised_at(t);
+            } else {
+                b.h.clone_from(&d.h);
+                b.n_comp.clone_from(&d.n_comp);
+                b.omega.clone_from(&d.omega);
+                b.dn_dt.clone_from(&d.dn_dt);
+                b.start_t = Some(t);
+            }
+            let mut f = Blocked {
+                inner: BlockSystem {
+                    sys: &mut self.sys,
+                    control: control(self.scene),
+                },
+                mem: &mut self.leapfrog,
+            };
+            let s = block_leapfrog(&mut f, t, dt, st, ws, &mut b.work, k0, &b.params)?;
+            let tot = &mut b.totals;
+            tot.evaluations += s.evaluations;
+            tot.updates += s.updates;
+            tot.woken += s.woken;
+            b.finest = b.finest.max(s.finest);
+            b.global_updates += st.len() as f64 * f64::from(s.finest).exp2();
+            return Ok(true);
+        }
         if kind == IntegratorKind::Leapfrog {
             // A repeated step (dt halved after a failure) must start from the density of the
             // step's start, which the failed attempt's evaluation overwrote.
@@ -446,6 +618,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
 /// candidate neighbour lists rebuilt): often enough that the memory order follows the flow,
 /// rarely enough that the extra rebuild costs little.
 pub(super) const REORDER_EVERY: u64 = 32;
+
+/// The global step of `sys` under control `c`.
+fn sys_timestep<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(
+    sys: &Sph<M, K, E, Dm, D>,
+    rates: &State,
+    c: &TimestepControl,
+) -> f64 {
+    sys.timestep(rates, c)
+}
 
 /// One step of the scene's integrator.
 #[allow(clippy::too_many_arguments)]

@@ -6,8 +6,8 @@
 use crate::setup::{Seed, eulerian, generate};
 use crate::{ActivePasses, RunError};
 use grsph_integrate::{
-    DriftRhs, LeapfrogParams, Rhs, StepError, TimestepControl, Workspace, leapfrog_from,
-    leapfrog_kdk, ssp_rk2_from, ssp_rk3_from,
+    BlockParams, BlockStats, BlockWork, DriftRhs, LeapfrogParams, Rhs, StepError, TimestepControl,
+    Workspace, block_leapfrog, leapfrog_from, leapfrog_kdk, ssp_rk2_from, ssp_rk3_from,
 };
 use grsph_io::scene::{
     EosSpec, GradientKind, IntegratorKind, KernelKind, ParticlesSpec, ReconstructionKind, Sense,
@@ -22,9 +22,10 @@ use grsph_metric::{
 use grsph_neighbors::BoxDomain;
 use grsph_sph_gr::con2prim::prim2con_w;
 use grsph_sph_gr::{
-    Dissipation, DissipationModel, DissipationParams, Eos, Geodesics, GradientEstimate, Ideal,
-    IdealGas, Limiter, Polytrope, Reconstruction, Sph, SphParams, State,
+    BlockSystem, Dissipation, DissipationModel, DissipationParams, Eos, Geodesics,
+    GradientEstimate, Ideal, IdealGas, Limiter, Polytrope, Reconstruction, Sph, SphParams, State,
 };
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -320,15 +320,18 @@ pub(super) fn time_loop(
 }
 
 /// Failures that a smaller time step can cure: a state out of con2prim's physical region or a
-/// density iteration that does not converge, as produced by a too-long explicit stage, and an
-/// implicit stage that does not converge. A particle leaving the spacetime's valid region is
-/// not retried: it is reported at once.
+/// density iteration that does not converge, as produced by a too-long explicit stage; an
+/// implicit stage that does not converge; a particle whose own step is below the finest time
+/// bin. A particle leaving the spacetime's valid region is not retried: it is reported at
+/// once.
 pub(super) fn retryable(e: &StepError<grsph_sph_gr::SphError>) -> bool {
     use grsph_sph_gr::SphError;
     match e {
         StepError::Rhs(SphError::Con2Prim { .. } | SphError::Density { .. }) => true,
         StepError::Rhs(_) => false,
         StepError::NotConverged { .. } => true,
+        // A shorter big step puts the finest bin within the particle's own step.
+        StepError::StepTooShort { .. } => true,
     }
 }
 

@@ -5,13 +5,18 @@
 //! particle in bin k steps by Δ / 2^k = 2^(L-k) ticks, from a tick that is a multiple of its
 //! step (so every bin's steps end together at the big step's end). Per particle a, each of its
 //! steps is the kick-drift-kick of [`crate::leapfrog_kdk`] with its own dt_a: the opening kick
-//! p_a += dt_a/2 F_a, drifts of all particles from one active time to the next with each
-//! particle's own half-step momenta, and at the end of a's step the evaluation of the rates of
-//! the particles whose steps end there (the *active* ones) at their predicted momenta, then
-//! their closing kick. The particles not active at an evaluation enter it as neighbours, with
-//! their momenta predicted to that time, p_half + (t - t_mid) F (t_mid the middle of their
-//! step); what else they carry (the SPH density) is the system's business
-//! ([`BlockRhs::eval_active`]).
+//! p_a += dt_a/2 F_a; the trapezoidal drift x_end = x_start + dt_a/2 (v(x_start) + v(x_end))
+//! with its half-step momenta, solved at the step's start for this particle alone (its velocity
+//! depends on its own position, momenta and, in SPH, its density carried along its own rate:
+//! [`BlockRhs::drift_rates_where`]); at the end of a's step the evaluation of the rates of the
+//! particles whose steps end there (the *active* ones) at their predicted momenta, then their
+//! closing kick. Between its step's ends a particle sits, for its neighbours' evaluations, on
+//! the quadratic through x_start with slope v(x_start) at the start and v(x_end) at the end
+//! (so at x_end at the end), an O(dt^3) position; its momenta are predicted,
+//! p_half + (t - t_mid) F (t_mid the middle of its step); what else an inactive particle
+//! carries (the SPH density) is the system's business ([`BlockRhs::eval_active`]). Each
+//! particle's velocities are thus computed twice per own step (plus the drift's iterations on
+//! a curved metric), never for the inactive ones.
 //!
 //! Bins follow each particle's own step ([`BlockRhs::particle_steps`]), chosen at the end of its
 //! step: finer at once, coarser only where the new, longer step starts on a multiple of its
@@ -19,9 +24,10 @@
 //! bin of its neighbours ([`BlockRhs::for_each_neighbour`]): a particle whose neighbour moves
 //! to a bin two or more finer is woken, its current step cut short to end at the first tick of
 //! the finer bin's grid after the present one, and its half-step momenta corrected to the
-//! shortened step (p_half += (dt_new - dt_old)/2 F_start; its drift so far used the old half-step
-//! momenta, an O(dt^2) error in its position, as in the codes this follows: Phantom, Price et al.
-//! 2018, PASA 35, e031, section 2.3.4; SWIFT).
+//! shortened step (p_half += (dt_new - dt_old)/2 F_start; its drift so far used the old
+//! half-step momenta, an O(dt^2) error in its position, as in the codes this follows: Phantom,
+//! Price et al. 2018, PASA 35, e031, section 2.3.4; SWIFT); its drift starts again from where it
+//! is, to the new end.
 //!
 //! With every particle in one bin the big step is [`crate::leapfrog_kdk`]'s step, bit for bit
 //! (tested). Exact conservation is lost with several bins: a pair's forces are applied at
@@ -38,6 +44,24 @@ pub trait ParticleState: SplitState {
     fn kick_each(&mut self, w: &[f64], rate: &Self);
     /// Copies every field of the particles with mask[a] from `src`.
     fn copy_where(&mut self, mask: &[bool], src: &Self);
+    /// Particle a's positions += w[a] times rate's positions of a, for every a with w[a] != 0.
+    fn drift_each(&mut self, w: &[f64], rate: &Self);
+    /// Copies the positions of the particles with mask[a] from `src`.
+    fn copy_positions_where(&mut self, mask: &[bool], src: &Self);
+    /// For the particles with mask[a]: positions = base + w1[a] r1 + w2[a] r2 (each the
+    /// positions of particle a; the rates' positions are velocities).
+    #[allow(clippy::too_many_arguments)]
+    fn set_positions_each(
+        &mut self,
+        mask: &[bool],
+        base: &Self,
+        w1: &[f64],
+        r1: &Self,
+        w2: &[f64],
+        r2: &Self,
+    );
+    /// Largest absolute difference of the positions of the particles with mask[a].
+    fn position_diff_where(&self, mask: &[bool], other: &Self) -> f64;
 }
 
 /// A right-hand side that can evaluate the rates of some particles only, for
@@ -53,6 +77,15 @@ pub trait BlockRhs<S: ParticleState>: DriftRhs<S> {
         active: &[bool],
         dydt: &mut S,
     ) -> Result<(), Self::Error>;
+    /// The position rates (velocities) of the particles with mask[a] at (t, y), into their
+    /// rows of `dydt`'s positions (as [`DriftRhs::drift_rates`] for these particles alone).
+    fn drift_rates_where(
+        &mut self,
+        t: f64,
+        y: &S,
+        mask: &[bool],
+        dydt: &mut S,
+    ) -> Result<(), Self::Error>;
     /// The step each particle with mask[a] allows, from its `rates` and what the last
     /// evaluation derived, into dt[a] (others untouched).
     fn particle_steps(&self, rates: &S, mask: &[bool], dt: &mut [f64]);
@@ -61,8 +94,8 @@ pub trait BlockRhs<S: ParticleState>: DriftRhs<S> {
     fn for_each_neighbour(&self, a: usize, f: &mut dyn FnMut(usize));
 }
 
-/// Settings of [`block_leapfrog`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Settings of [`block_leapfrog`] (the default: one bin, the plain [`crate::leapfrog_kdk`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BlockParams {
     /// Bins 0..=levels: the finest step is Δ / 2^levels (at most [`MAX_LEVELS`]).
     pub levels: u32,
@@ -96,12 +129,31 @@ pub struct BlockWork<S> {
     dt: Vec<f64>,
     need: Vec<u32>,
     changed: Vec<usize>,
-    /// Working copies: the half-step state, the predicted state, the rates of an evaluation
-    /// and every particle's current rates.
+    /// Each particle's present drift: from tick `dstart`, `dlen` ticks long (its step, or
+    /// what is left of it after a wake).
+    dstart: Vec<u64>,
+    dlen: Vec<u64>,
+    /// Particles starting a drift, and one group of them (one end time).
+    starting: Vec<bool>,
+    group: Vec<bool>,
+    ends: Vec<u64>,
+    /// Weights: the drift groups' half steps, and the two of the positions between a drift's
+    /// ends.
+    wd: Vec<f64>,
+    w1: Vec<f64>,
+    w2: Vec<f64>,
+    /// Working copies: the half-step state, the predicted state, the rates of an evaluation,
+    /// every particle's current rates, and its drift's start positions, end positions and
+    /// velocities at both ends.
     yh: Option<S>,
     pred: Option<S>,
     fresh: Option<S>,
     k: Option<S>,
+    xs: Option<S>,
+    xe: Option<S>,
+    v0: Option<S>,
+    v1: Option<S>,
+    ya: Option<S>,
 }
 
 impl<S> Default for BlockWork<S> {
@@ -115,10 +167,23 @@ impl<S> Default for BlockWork<S> {
             dt: Vec::new(),
             need: Vec::new(),
             changed: Vec::new(),
+            dstart: Vec::new(),
+            dlen: Vec::new(),
+            starting: Vec::new(),
+            group: Vec::new(),
+            ends: Vec::new(),
+            wd: Vec::new(),
+            w1: Vec::new(),
+            w2: Vec::new(),
             yh: None,
             pred: None,
             fresh: None,
             k: None,
+            xs: None,
+            xe: None,
+            v0: None,
+            v1: None,
+            ya: None,
         }
     }
 }
@@ -175,29 +240,52 @@ pub fn block_leapfrog<S: ParticleState, F: BlockRhs<S>>(
         dt,
         need,
         changed,
+        dstart,
+        dlen,
+        starting,
+        group,
+        ends,
+        wd,
+        w1,
+        w2,
         yh,
         pred,
         fresh,
         k: kk,
+        xs,
+        xe,
+        v0,
+        v1,
+        ya,
     } = work;
     let yh = yh.get_or_insert_with(|| y.clone());
     let pred = pred.get_or_insert_with(|| y.clone());
     let fresh = fresh.get_or_insert_with(|| y.clone());
     let kk = kk.get_or_insert_with(|| k.clone());
+    let xs = xs.get_or_insert_with(|| y.clone());
+    let xe = xe.get_or_insert_with(|| y.clone());
+    let v0 = v0.get_or_insert_with(|| y.clone());
+    let v1 = v1.get_or_insert_with(|| y.clone());
+    let ya = ya.get_or_insert_with(|| y.clone());
     kk.clone_from(k);
-    bins.clear();
-    bins.resize(n, 0);
-    start.clear();
-    start.resize(n, 0);
-    len.clear();
-    active.clear();
-    active.resize(n, true);
-    w.clear();
-    w.resize(n, 0.0);
+    for v in [&mut *bins, &mut *need] {
+        v.clear();
+        v.resize(n, 0);
+    }
+    for v in [&mut *start, &mut *len, &mut *dstart, &mut *dlen] {
+        v.clear();
+        v.resize(n, 0);
+    }
+    for v in [&mut *active, &mut *starting, &mut *group] {
+        v.clear();
+        v.resize(n, true);
+    }
+    for v in [&mut *w, &mut *wd, &mut *w1, &mut *w2] {
+        v.clear();
+        v.resize(n, 0.0);
+    }
     dt.clear();
     dt.resize(n, big);
-    need.clear();
-    need.resize(n, 0);
     // The first bins: each particle's own, then the limiter.
     f.particle_steps(kk, active, dt);
     for a in 0..n {
@@ -209,41 +297,53 @@ pub fn block_leapfrog<S: ParticleState, F: BlockRhs<S>>(
     }
     limit(f, bins, active, need, changed, None);
     for a in 0..n {
-        len.push(len_of(bins[a]));
+        len[a] = len_of(bins[a]);
+        dlen[a] = len[a];
         w[a] = 0.5 * len[a] as f64 * unit;
     }
-    // Opening kicks.
+    // Opening kicks, and every particle's drift.
     yh.clone_from(y);
     yh.kick_each(w, kk);
     let mut tick = 0u64;
     let iterate = f.velocity_depends_on_position();
+    let mut dr = Drifts {
+        ws,
+        ya,
+        xs,
+        xe,
+        v0,
+        v1,
+        starting,
+        group,
+        ends,
+        w: wd,
+        iterate,
+        params: &params.leapfrog,
+    };
+    dr.start(f, t, unit, tick, yh, dstart, dlen)?;
     loop {
         let next = (0..n).map(|a| start[a] + len[a]).min().unwrap_or(ticks);
-        let (t0, t1) = (t + tick as f64 * unit, t + next as f64 * unit);
-        let h = 0.5 * (next - tick) as f64 * unit;
-        // The drift of every particle, as leapfrog_kdk's: trapezoidal with its half-step momenta.
-        f.drift_rates(t0, yh, &mut ws.k).map_err(StepError::Rhs)?;
-        ws.y1.clone_from(yh);
-        ws.y1.drift(h, &ws.k);
-        ws.y2.clone_from(&ws.y1);
-        ws.y2.drift(h, &ws.k);
-        let nextq = ws.y3.get_or_insert_with(|| y.clone());
-        fixed_point("drift", &params.leapfrog, || {
-            f.drift_rates(t1, &ws.y2, &mut ws.k)
-                .map_err(StepError::Rhs)?;
-            nextq.clone_from(&ws.y1);
-            nextq.drift(h, &ws.k);
-            let change = nextq.position_diff(&ws.y2);
-            core::mem::swap(nextq, &mut ws.y2);
-            Ok(if iterate { change } else { 0.0 })
-        })?;
-        f.after_drift(&mut ws.y2);
-        core::mem::swap(yh, &mut ws.y2);
-        // Every particle's momenta predicted to t1; the active ones' rates there.
+        let t1 = t + next as f64 * unit;
+        // Every particle's position at t1: the end of its drift, or on the way there.
         let mut count = 0;
         for a in 0..n {
             active[a] = start[a] + len[a] == next;
             count += u64::from(active[a]);
+            let s = (next - dstart[a]) as f64 * unit;
+            let tau = dlen[a] as f64 * unit;
+            let q = s * s / (2.0 * tau);
+            w1[a] = s - q;
+            w2[a] = q;
+            dr.group[a] = dstart[a] + dlen[a] != next;
+        }
+        yh.set_positions_each(dr.group, dr.xs, w1, dr.v0, w2, dr.v1);
+        for a in 0..n {
+            dr.group[a] = !dr.group[a];
+        }
+        yh.copy_positions_where(dr.group, dr.xe);
+        f.after_drift(yh);
+        // Every particle's momenta predicted to t1; the active ones' rates there.
+        for a in 0..n {
             w[a] = (next - start[a]) as f64 * unit - 0.5 * len[a] as f64 * unit;
         }
         pred.clone_from(yh);
@@ -293,21 +393,112 @@ pub fn block_leapfrog<S: ParticleState, F: BlockRhs<S>>(
             w,
         };
         stats.woken += limit(f, bins, active, need, changed, Some(wake));
-        // Opening kicks of the active particles, with the woken ones' corrections.
+        // Opening kicks of the active particles, with the woken ones' corrections; new drifts
+        // for both (a woken particle's from where it is to its new end).
         for a in 0..n {
+            let woken = !active[a] && start[a] + len[a] < dstart[a] + dlen[a];
             if active[a] {
                 start[a] = tick;
                 len[a] = len_of(bins[a]);
                 w[a] = 0.5 * len[a] as f64 * unit;
             }
+            if active[a] || woken {
+                dstart[a] = tick;
+                dlen[a] = start[a] + len[a] - tick;
+            }
         }
         yh.kick_each(w, kk);
+        dr.start(f, t, unit, tick, yh, dstart, dlen)?;
     }
     stats.finest = bins.iter().copied().max().unwrap_or(0);
     f.finish_step(t + big, yh).map_err(StepError::Rhs)?;
     y.clone_from(yh);
     core::mem::swap(k, kk);
     Ok(stats)
+}
+
+/// The drifts' working data: where each particle's drift starts and ends, its velocities
+/// there, and scratch.
+struct Drifts<'a, S> {
+    ws: &'a mut Workspace<S>,
+    ya: &'a mut S,
+    xs: &'a mut S,
+    xe: &'a mut S,
+    v0: &'a mut S,
+    v1: &'a mut S,
+    starting: &'a mut Vec<bool>,
+    group: &'a mut Vec<bool>,
+    ends: &'a mut Vec<u64>,
+    w: &'a mut Vec<f64>,
+    iterate: bool,
+    params: &'a LeapfrogParams,
+}
+
+impl<S: ParticleState> Drifts<'_, S> {
+    /// Starts the drifts of the particles whose drift starts at `tick` (dstart == tick): from
+    /// their positions in `yh` with its (half-step) momenta, to the end dstart + dlen, by the
+    /// trapezoidal rule of `leapfrog_kdk` (iterated where the velocities depend on the
+    /// positions), one group of equal end times at a time.
+    #[allow(clippy::too_many_arguments)]
+    fn start<F: BlockRhs<S>>(
+        &mut self,
+        f: &mut F,
+        t: f64,
+        unit: f64,
+        tick: u64,
+        yh: &S,
+        dstart: &[u64],
+        dlen: &[u64],
+    ) -> Result<(), StepError<F::Error>> {
+        let n = dstart.len();
+        self.ends.clear();
+        for a in 0..n {
+            self.starting[a] = dstart[a] == tick;
+            if self.starting[a] {
+                self.ends.push(dstart[a] + dlen[a]);
+            }
+        }
+        if self.ends.is_empty() {
+            return Ok(());
+        }
+        self.ends.sort_unstable();
+        self.ends.dedup();
+        self.xs.copy_positions_where(self.starting, yh);
+        f.drift_rates_where(t + tick as f64 * unit, yh, self.starting, &mut self.ws.k)
+            .map_err(StepError::Rhs)?;
+        self.v0.copy_where(self.starting, &self.ws.k);
+        for gi in 0..self.ends.len() {
+            let end = self.ends[gi];
+            let h = 0.5 * (end - tick) as f64 * unit;
+            for a in 0..n {
+                let on = self.starting[a] && dstart[a] + dlen[a] == end;
+                self.group[a] = on;
+                self.w[a] = if on { h } else { 0.0 };
+            }
+            let (g, w) = (&*self.group, &*self.w);
+            // ya = (x + h v0, p_half), the fixed part; y2 the first iterate x + dt v0.
+            self.ya.copy_where(g, yh);
+            self.ya.drift_each(w, self.v0);
+            let ws = &mut *self.ws;
+            ws.y2.copy_where(g, self.ya);
+            ws.y2.drift_each(w, self.v0);
+            let (ya, next) = (&*self.ya, &mut ws.y1);
+            let t_end = t + end as f64 * unit;
+            let iterate = self.iterate;
+            fixed_point("drift", self.params, || {
+                f.drift_rates_where(t_end, &ws.y2, g, &mut ws.k)
+                    .map_err(StepError::Rhs)?;
+                next.copy_where(g, ya);
+                next.drift_each(w, &ws.k);
+                let change = next.position_diff_where(g, &ws.y2);
+                core::mem::swap(next, &mut ws.y2);
+                Ok(if iterate { change } else { 0.0 })
+            })?;
+            self.xe.copy_positions_where(g, &ws.y2);
+            self.v1.copy_where(g, &ws.k);
+        }
+        Ok(())
+    }
 }
 
 /// The present tick, the step bookkeeping and the kick weights, for waking inactive particles.

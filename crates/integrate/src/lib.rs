@@ -468,6 +468,14 @@ pub enum TimestepControl {
 }
 
 impl TimestepControl {
+    /// The largest step this control gives (the fixed dt, or the adaptive `max`).
+    pub fn max_dt(&self) -> f64 {
+        match *self {
+            TimestepControl::Fixed(dt) => dt,
+            TimestepControl::Adaptive { max, .. } => max,
+        }
+    }
+
     /// The step for per-particle length scales `h`, signal speeds `v_sig` and accelerations
     /// `acc` (magnitudes). Returns `max` (or the fixed dt) when no particle constrains it.
     pub fn dt(&self, h: &[f64], v_sig: &[f64], acc: &[f64]) -> f64 {

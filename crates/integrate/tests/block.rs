@@ -78,6 +78,41 @@ impl ParticleState for Chain {
             }
         }
     }
+    fn drift_each(&mut self, w: &[f64], r: &Self) {
+        for a in 0..self.q.len() {
+            if w[a] != 0.0 {
+                self.q[a] += w[a] * r.q[a];
+            }
+        }
+    }
+    fn copy_positions_where(&mut self, mask: &[bool], src: &Self) {
+        for a in 0..self.q.len() {
+            if mask[a] {
+                self.q[a] = src.q[a];
+            }
+        }
+    }
+    fn set_positions_each(
+        &mut self,
+        mask: &[bool],
+        base: &Self,
+        w1: &[f64],
+        r1: &Self,
+        w2: &[f64],
+        r2: &Self,
+    ) {
+        for a in 0..self.q.len() {
+            if mask[a] {
+                self.q[a] = base.q[a] + w1[a] * r1.q[a] + w2[a] * r2.q[a];
+            }
+        }
+    }
+    fn position_diff_where(&self, mask: &[bool], o: &Self) -> f64 {
+        (0..self.q.len())
+            .filter(|&a| mask[a])
+            .map(|a| (self.q[a] - o.q[a]).abs())
+            .fold(0.0, f64::max)
+    }
 }
 
 /// p_a' = -k_a q_a + eps (q_{a-1} + q_{a+1} - 2 q_a) (ends free of the coupling's outer
@@ -169,6 +204,20 @@ impl BlockRhs<Chain> for Springs {
             }
         }
         self.t_eval = t;
+        Ok(())
+    }
+    fn drift_rates_where(
+        &mut self,
+        _t: f64,
+        y: &Chain,
+        mask: &[bool],
+        d: &mut Chain,
+    ) -> Result<(), ()> {
+        for a in 0..y.q.len() {
+            if mask[a] {
+                d.q[a] = y.p[a];
+            }
+        }
         Ok(())
     }
     fn particle_steps(&self, _rates: &Chain, mask: &[bool], dt: &mut [f64]) {
@@ -268,7 +317,16 @@ fn one_bin_is_leapfrog_kdk_bitwise() {
     let mut k = y.clone();
     f.eval(0.0, &y, &mut k).unwrap();
     for s in 0..20u32 {
-        leapfrog_kdk(&mut f, f64::from(s) * big, big, &mut y, &mut ws, &mut k, &LP).unwrap();
+        leapfrog_kdk(
+            &mut f,
+            f64::from(s) * big,
+            big,
+            &mut y,
+            &mut ws,
+            &mut k,
+            &LP,
+        )
+        .unwrap();
     }
     for a in 0..n {
         assert_eq!(block.q[a].to_bits(), y.q[a].to_bits(), "q of {a}");

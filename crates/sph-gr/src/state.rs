@@ -226,6 +226,57 @@ impl grsph_integrate::ParticleState for State {
             }
         }
     }
+
+    fn drift_each(&mut self, w: &[f64], rate: &Self) {
+        for k in 0..3 {
+            for ((d, s), &w) in self.x[k].iter_mut().zip(&rate.x[k]).zip(w) {
+                if w != 0.0 {
+                    *d += w * s;
+                }
+            }
+        }
+    }
+
+    fn copy_positions_where(&mut self, mask: &[bool], src: &Self) {
+        for k in 0..3 {
+            for ((d, s), &m) in self.x[k].iter_mut().zip(&src.x[k]).zip(mask) {
+                if m {
+                    *d = *s;
+                }
+            }
+        }
+    }
+
+    fn set_positions_each(
+        &mut self,
+        mask: &[bool],
+        base: &Self,
+        w1: &[f64],
+        r1: &Self,
+        w2: &[f64],
+        r2: &Self,
+    ) {
+        for k in 0..3 {
+            let (x, b, v1, v2) = (&mut self.x[k], &base.x[k], &r1.x[k], &r2.x[k]);
+            for a in 0..x.len() {
+                if mask[a] {
+                    x[a] = b[a] + w1[a] * v1[a] + w2[a] * v2[a];
+                }
+            }
+        }
+    }
+
+    fn position_diff_where(&self, mask: &[bool], other: &Self) -> f64 {
+        let mut d = 0.0f64;
+        for k in 0..3 {
+            for a in 0..self.x[k].len() {
+                if mask[a] {
+                    d = d.max((self.x[k][a] - other.x[k][a]).abs());
+                }
+            }
+        }
+        d
+    }
 }
 
 /// Positions are x; momenta are S_i, e and the viscosity parameter.

@@ -17,11 +17,6 @@ use grsph_sph_gr::{BlockSystem, FullDissipation, IdealGas, Sph, SphParams, State
 
 type System = Sph<Minkowski, CubicSpline, IdealGas, FullDissipation, 1>;
 
-const CONTROL: TimestepControl = TimestepControl::Adaptive {
-    courant: 0.3,
-    accel: 0.0,
-    max: 0.01,
-};
 
 /// Left P = 1000, right P = 0.01, n = 1 on both sides, on 400 equally spaced particles in
 /// [-0.2, 1.2] (open ends), M4 at eta 1.2; started at t = 0 with the pressure jump spread
@@ -106,8 +101,8 @@ fn run_block(levels: u32, steps: usize, control: TimestepControl) -> (State, Vec
     (y, sys.nu.clone(), finest, updates)
 }
 
-/// Courant 0.1 for the one-bin comparison: at 0.3 the global step, set by the interface,
-/// fails con2prim in the first steps (a run repeats such a step with dt halved).
+/// Courant 0.1: at 0.3 the first steps of the interface's particles fail con2prim, for one
+/// step for all as for individual ones (a run repeats such a step with dt halved).
 const GENTLE: TimestepControl = TimestepControl::Adaptive {
     courant: 0.1,
     accel: 0.0,
@@ -152,7 +147,7 @@ fn bins_are_thread_independent_and_spread() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| run_block(8, 4, CONTROL))
+            .install(|| run_block(8, 4, GENTLE))
     };
     let (one, nu, finest, updates) = run(1);
     let (two, _, _, _) = run(2);

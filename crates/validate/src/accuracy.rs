@@ -50,6 +50,7 @@ const fn cfg(
             switch,
             reconstruction: ReconstructionKind::None,
             gradient: None,
+            time_bins: 0,
         },
     }
 }
@@ -103,6 +104,13 @@ const RK2: Config = integrator("SSP-RK2", IntegratorKind::SspRk2);
 /// The baseline under the integrator's name (the orbit problem compares integrators).
 const RK3: Config = integrator("SSP-RK3", IntegratorKind::SspRk3);
 const LEAPFROG: Config = integrator("leapfrog", IntegratorKind::Leapfrog);
+/// The leapfrog with individual time steps (up to 16 bins below the big step).
+const LEAPFROG_BINS: Config = {
+    let mut c = LEAPFROG;
+    c.label = "leapfrog, individual steps";
+    c.knobs.time_bins = 16;
+    c
+};
 const COURANT_LOW: Config = courant("Courant 0.15", 0.15);
 const COURANT_HIGH: Config = courant("Courant 0.6", 0.6);
 const CONSTANT_ALPHA: Config = {
@@ -405,6 +413,7 @@ fn problems(quick: bool) -> Result<Vec<Problem>, String> {
                 M6,
                 C4,
                 LEAPFROG,
+                LEAPFROG_BINS,
                 CONSTANT_ALPHA,
                 VAN_LEER,
                 VAN_LEER_MATRIX,

@@ -592,7 +592,15 @@ pub struct IntegratorSpec {
     pub max_dt: f64,
     /// Fixed time step (overrides the adaptive control).
     pub fixed_dt: Option<f64>,
+    /// Individual time steps: 0 (the default) steps every particle together; L > 0 lets each
+    /// particle step by max_dt-sized big steps divided by 2^k, k = 0..=L, in power-of-two bins
+    /// (`grsph_integrate::block_leapfrog`; fluids with the leapfrog and the adaptive control
+    /// only; at most [`MAX_TIME_BINS`]).
+    pub time_bins: u32,
 }
+
+/// The most bins `integrator.time_bins` may ask for (`grsph_integrate::MAX_LEVELS`).
+pub const MAX_TIME_BINS: u32 = 40;
 
 impl Default for IntegratorSpec {
     fn default() -> Self {
@@ -602,6 +610,7 @@ impl Default for IntegratorSpec {
             accel: 0.3,
             max_dt: 0.1,
             fixed_dt: None,
+            time_bins: 0,
         }
     }
 }

@@ -562,6 +562,22 @@ impl Scene {
         if let Some(dt) = it.fixed_dt {
             note(&mut errs, pos("integrator.fixed_dt", dt));
         }
+        if it.time_bins > 0 {
+            let why = if it.time_bins > super::MAX_TIME_BINS {
+                Some("must be at most 40 (steps of max_dt / 2^40 at the finest)")
+            } else if it.kind != IntegratorKind::Leapfrog {
+                Some("individual time steps need integrator.kind = \"leapfrog\"")
+            } else if it.fixed_dt.is_some() {
+                Some("individual time steps need the adaptive control (no integrator.fixed_dt)")
+            } else if matches!(self.eos, EosSpec::Dust) {
+                Some("individual time steps are for fluids, not dust (geodesics step together)")
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                errs.push(bad("integrator.time_bins", it.time_bins.to_string(), why));
+            }
+        }
         if !(self.output.every > 0.0) {
             errs.push(bad(
                 "output.every",

@@ -57,14 +57,73 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 *ta = t;
             }
         }
-        self.primitives(t, state, out)?;
-        if self.reconstructing() {
-            self.gradients(state);
+        self.mark_touched();
+        self.carry_inactive(t);
+        let r = self.primitives(t, state, out);
+        if r.is_ok() {
+            if self.reconstructing() {
+                self.gradients(state);
+            }
+            self.pair_forces(state, out);
+            self.finish_rates(state, out);
         }
-        self.pair_forces(state, out);
-        self.finish_rates(state, out);
+        self.put_back_inactive();
+        self.touched.clear();
+        r?;
         self.record_h_rates(t);
         Ok(())
+    }
+
+    /// The particles this evaluation reads: the active ones and every candidate in their
+    /// lists (the lane loop tests each candidate's packed position and h).
+    fn mark_touched(&mut self) {
+        let n = self.len();
+        let mut touched = std::mem::take(&mut self.touched);
+        touched.clear();
+        touched.extend_from_slice(&self.active);
+        if touched.iter().all(|&a| a) {
+            touched.clear();
+        } else {
+            for a in 0..n {
+                if self.active[a] {
+                    for &b in self.neighbors.neighbors(a) {
+                        touched[b as usize] = true;
+                    }
+                }
+            }
+        }
+        self.touched = touched;
+    }
+
+    /// Carries each touched inactive particle's h and N from its last density pass to `t`
+    /// along its own density rate (N + (t - t_b) dN/dt, as the drift does, and h by
+    /// [`Sph::predicted_h`]'s rule), so that the active particles' pair terms see them at t;
+    /// their own values are kept to be put back.
+    fn carry_inactive(&mut self, t: f64) {
+        self.carried.clear();
+        if self.touched.is_empty() {
+            return;
+        }
+        let rates_valid = self.h_rates.time.is_some() && self.h_rates.rate.len() == self.len();
+        for a in 0..self.len() {
+            if self.touched[a] && !self.active[a] {
+                let d = &mut self.derived;
+                self.carried.push((a as u32, d.h[a], d.n_comp[a]));
+                let dt = t - self.density_times[a];
+                d.n_comp[a] += dt * d.dn_dt[a];
+                if rates_valid {
+                    predict_one(&mut d.h[a], -dt / D as f64, self.h_rates.rate[a]);
+                }
+            }
+        }
+    }
+
+    fn put_back_inactive(&mut self) {
+        for &(a, h, n) in &self.carried {
+            self.derived.h[a as usize] = h;
+            self.derived.n_comp[a as usize] = n;
+        }
+        self.carried.clear();
     }
 
     /// The smoothing lengths the next [`Sph::rhs_active`] at `t` starts the active particles'
@@ -99,16 +158,30 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
     }
 
+    /// Declares every particle's last density pass to be at `t` (per-particle times dropped,
+    /// the density rates recorded again from `derived`): for a caller that has put back h, N,
+    /// Omega and dN/dt as a synchronised evaluation at t left them (a big step of individual
+    /// time steps repeated after a failure).
+    pub fn synchronised_at(&mut self, t: f64) {
+        self.density_times.clear();
+        self.density_time = t;
+        self.record_h_rates(t);
+    }
+
     /// Particle a's own time step under `control` after an evaluation that gave it `rates`:
-    /// as [`Sph::timestep`] for this particle alone, with the Courant condition taking the
-    /// largest characteristic speed among a and its neighbours inside the kernel's support (a
-    /// cold particle ahead of a shock then steps at the shock's pace before it arrives).
+    /// [`Sph::timestep`]'s criteria for this particle alone (so the smallest of them over the
+    /// particles is the global step). A cold particle ahead of a shock is kept in step by the
+    /// bin limiter, within one bin of its neighbours, not by this.
     pub fn particle_timestep(&self, rates: &State, control: &TimestepControl, a: usize) -> f64 {
         let d = &self.derived;
-        let mut v = d.v_char[a];
-        self.for_each_neighbour(a, &mut |b| v = v.max(d.v_char[b]));
         let s2: f64 = (0..3).map(|k| rates.s_dn[k][a] * rates.s_dn[k][a]).sum();
-        control.dt_by(1, |_| (d.h[a], v, s2.sqrt() / (d.enthalpy[a] * d.theta[a])))
+        control.dt_by(1, |_| {
+            (
+                d.h[a],
+                d.v_char[a],
+                s2.sqrt() / (d.enthalpy[a] * d.theta[a]),
+            )
+        })
     }
 
     /// Calls `f(b)` for each b != a within the kernel support of a or of b,
@@ -180,6 +253,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
         dydt: &mut State,
     ) -> Result<(), SphError> {
         self.sys.rhs_active(t, y, active, dydt)
+    }
+    fn drift_rates_where(
+        &mut self,
+        t: f64,
+        y: &State,
+        mask: &[bool],
+        dydt: &mut State,
+    ) -> Result<(), SphError> {
+        self.sys.drift_rates_where(t, y, mask, dydt)
     }
     fn particle_steps(&self, rates: &State, mask: &[bool], dt: &mut [f64]) {
         let (sys, control) = (&*self.sys, &self.control);

@@ -385,9 +385,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let n = self.len();
         let mut pack = std::mem::take(&mut self.pack.0);
         pack.resize(n, [0.0; RECORD]);
-        pack.par_iter_mut()
-            .enumerate()
-            .for_each(|(a, rec)| self.pack_one(state, a, rec));
+        pack.par_iter_mut().enumerate().for_each(|(a, rec)| {
+            if self.is_touched(a) {
+                self.pack_one(state, a, rec);
+            }
+        });
         // Positions and h alone, 32 bytes a particle, for the support test of every candidate.
         let mut xh = std::mem::take(&mut self.pack_xh.0);
         xh.clear();

@@ -66,6 +66,12 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     density_times: Vec<f64>,
     /// The particles whose rates the evaluation in progress computes (empty: all).
     active: Vec<bool>,
+    /// The particles the evaluation in progress reads: the active ones and every candidate
+    /// in their lists (empty: all).
+    touched: Vec<bool>,
+    /// The touched inactive particles' own h and N, put back after the evaluation (it reads
+    /// them carried to its time).
+    carried: Vec<(u32, f64, f64)>,
     /// The rates d ln N / dt of the last [`Sph::rhs`] and its time, from which the next one
     /// predicts its smoothing-length guesses (see [`Sph::predicted_h`]).
     h_rates: HRates,
@@ -154,6 +160,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             density_time: 0.0,
             density_times: Vec::new(),
             active: Vec::new(),
+            touched: Vec::new(),
+            carried: Vec::new(),
             h_rates: HRates::default(),
             pack: Work::default(),
             pack_xh: Work::default(),
@@ -195,6 +203,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             Vec::new()
         };
         Ok(())
+    }
+
+    /// True unless an evaluation of some particles is in progress that does not read `a`.
+    #[inline]
+    pub(crate) fn is_touched(&self, a: usize) -> bool {
+        self.touched.get(a).copied().unwrap_or(true)
     }
 
     /// The held-particle mask: empty if no particle is held, else one flag per particle.

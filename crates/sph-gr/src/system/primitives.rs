@@ -54,6 +54,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let this = self;
         block.par_iter_mut().enumerate().for_each(|(i, slot)| {
             let a = first + i;
+            if !this.is_touched(a) {
+                return;
+            }
             *slot = (|| {
                 let s = this;
                 let m = evaluate_at(&s.metric, t, state, a)?;
@@ -135,9 +138,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         block: &mut [Result<PrimOut, SphError>],
         out: &mut State,
     ) -> Result<(), SphError> {
-        let d = &mut self.derived;
         for (i, slot) in block.iter_mut().enumerate() {
             let a = first + i;
+            // With individual time steps, a particle no evaluated one reads keeps what it had.
+            if !self.is_touched(a) {
+                continue;
+            }
+            let d = &mut self.derived;
             let o = match slot {
                 Ok(o) => *o,
                 Err(_) => {
@@ -195,6 +202,34 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// evaluation's pressures), so the call can be repeated. For the one-evaluation
     /// leapfrog's drift (`grsph_integrate::leapfrog_kdk`).
     pub fn drift_rates(&mut self, t: f64, state: &State, out: &mut State) -> Result<(), SphError> {
+        self.drift_rates_masked(t, state, None, out)
+    }
+
+    /// As [`Sph::drift_rates`] for the particles with mask[a] alone (the other rows of `out.x`
+    /// are not touched).
+    pub fn drift_rates_where(
+        &mut self,
+        t: f64,
+        state: &State,
+        mask: &[bool],
+        out: &mut State,
+    ) -> Result<(), SphError> {
+        if mask.len() != self.len() {
+            return Err(SphError::SizeMismatch {
+                state: mask.len(),
+                particles: self.len(),
+            });
+        }
+        self.drift_rates_masked(t, state, Some(mask), out)
+    }
+
+    fn drift_rates_masked(
+        &mut self,
+        t: f64,
+        state: &State,
+        mask: Option<&[bool]>,
+        out: &mut State,
+    ) -> Result<(), SphError> {
         let n = self.len();
         if state.len() != n || self.derived.dn_dt.len() != n {
             return Err(SphError::SizeMismatch {
@@ -214,6 +249,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             .zip(x1.par_iter_mut().zip(x2.par_iter_mut()))
             .enumerate()
             .filter_map(|(a, (v0, (v1, v2)))| {
+                if mask.is_some_and(|m| !m[a]) {
+                    return None;
+                }
                 let d = &this.derived;
                 let ev = [t, state.x[0][a], state.x[1][a], state.x[2][a]];
                 if let Err(source) = this.metric.check_event(&ev) {

@@ -55,6 +55,8 @@ pub(crate) struct Knobs {
     pub(crate) reconstruction: ReconstructionKind,
     /// `effects.gradient` (unset: the scene default).
     pub(crate) gradient: Option<GradientKind>,
+    /// `integrator.time_bins` (0: one step for all).
+    pub(crate) time_bins: u32,
 }
 
 impl Knobs {
@@ -67,6 +69,7 @@ impl Knobs {
             switch: true,
             reconstruction: ReconstructionKind::None,
             gradient: None,
+            time_bins: 0,
         }
     }
 }
@@ -141,6 +144,7 @@ pub(crate) fn riemann_scene_with(c: &RiemannCase, count_left: usize, k: &Knobs) 
         accel: c.accel,
         max_dt: 0.01,
         fixed_dt: None,
+        time_bins: k.time_bins,
     };
     s.output.every = c.t_end;
     s
