@@ -405,9 +405,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
     fn time_step(&self, rates: &State) -> f64 {
         let c = control(self.scene);
         match &self.block {
-            // The fastest particle's own step times the largest power of two (at most
-            // 2^levels) that the slowest particle's step and max_dt allow: the finest bin is
-            // then the fastest particle's own step, as long as one step for all would be.
+            // The fastest particle's own step, less a margin, times the largest power of two
+            // (at most 2^levels) that the slowest particle's step and max_dt allow: the finest
+            // bin is then a little below the fastest particle's own step. Without the margin,
+            // a particle whose step falls by a per cent during the big step needs a bin twice
+            // as fine, which doubles the evaluations for the rest of it.
             Some(b) => {
                 let sys = &self.sys;
                 let (lo, hi) = (0..sys.len())
@@ -417,7 +419,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
                         (dt, dt)
                     })
                     .reduce(|| (f64::INFINITY, 0.0), |x, y| (x.0.min(y.0), x.1.max(y.1)));
-                let mut big = lo;
+                let mut big = BIN_MARGIN * lo;
                 for _ in 0..b.params.levels {
                     if 2.0 * big > hi || 2.0 * big > c.max_dt() {
                         break;
@@ -618,6 +620,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
 /// candidate neighbour lists rebuilt): often enough that the memory order follows the flow,
 /// rarely enough that the extra rebuild costs little.
 pub(super) const REORDER_EVERY: u64 = 32;
+
+/// The finest time bin's step as a fraction of the fastest particle's own step at a big step's
+/// start (individual time steps).
+const BIN_MARGIN: f64 = 0.8;
 
 /// The global step of `sys` under control `c`.
 fn sys_timestep<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(
