@@ -70,10 +70,22 @@ fn bins_take_long_big_steps_and_ignore_the_thread_count() {
     let (g, b1, b2) = (tmp("bs-global"), tmp("bs-one"), tmp("bs-two"));
     let steps = 40;
     let scene = |t: &str| Scene::from_toml(t, "blast").unwrap();
-    own_pool(2, || run(&scene(&global), &opts(&g, &global, Some(steps), true))).unwrap();
-    own_pool(1, || run(&scene(&binned), &opts(&b1, &binned, Some(steps), true))).unwrap();
-    own_pool(2, || run(&scene(&binned), &opts(&b2, &binned, Some(steps), true))).unwrap();
-    let (a, b) = (read(&b1.join("checkpoint.h5")), read(&b2.join("checkpoint.h5")));
+    own_pool(2, || {
+        run(&scene(&global), &opts(&g, &global, Some(steps), true))
+    })
+    .unwrap();
+    own_pool(1, || {
+        run(&scene(&binned), &opts(&b1, &binned, Some(steps), true))
+    })
+    .unwrap();
+    own_pool(2, || {
+        run(&scene(&binned), &opts(&b2, &binned, Some(steps), true))
+    })
+    .unwrap();
+    let (a, b) = (
+        read(&b1.join("checkpoint.h5")),
+        read(&b2.join("checkpoint.h5")),
+    );
     assert_eq!(
         (a.x.clone(), a.s.clone(), a.e.clone(), a.alpha_av.clone()),
         (b.x, b.s, b.e, b.alpha_av),
@@ -114,9 +126,15 @@ fn a_checkpoint_with_bins_restarts_bit_for_bit() {
                          left = { n = 1.0, p = 1000.0 }\nright = { n = 1.0, p = 0.01 }";
         let restart_text = text.replace(
             generator,
-            &format!("[particles]\nkind = \"from_snapshot\"\npath = \"{}\"", cp.display()),
+            &format!(
+                "[particles]\nkind = \"from_snapshot\"\npath = \"{}\"",
+                cp.display()
+            ),
         );
-        assert_ne!(restart_text, text, "the restart scene replaces the generator");
+        assert_ne!(
+            restart_text, text,
+            "the restart scene replaces the generator"
+        );
         let restart = Scene::from_toml(&restart_text, "restart").unwrap();
         let resumed = tmp(&format!("bs-resumed-{stop}"));
         run(&restart, &opts(&resumed, &restart_text, Some(40), true)).unwrap();
@@ -135,8 +153,14 @@ fn a_checkpoint_with_bins_restarts_bit_for_bit() {
 fn the_scene_checks_refuse_bins_where_they_do_not_apply() {
     let base = blast(10, 0.1);
     let cases = [
-        (base.replace("kind = \"leapfrog\"", "kind = \"ssp_rk3\""), "leapfrog"),
-        (base.replace("time_bins = 10", "time_bins = 41"), "at most 40"),
+        (
+            base.replace("kind = \"leapfrog\"", "kind = \"ssp_rk3\""),
+            "leapfrog",
+        ),
+        (
+            base.replace("time_bins = 10", "time_bins = 41"),
+            "at most 40",
+        ),
         (
             base.replace("max_dt = 0.1", "max_dt = 0.1\nfixed_dt = 0.001"),
             "adaptive control",

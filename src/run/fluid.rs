@@ -419,7 +419,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
                         (dt, dt)
                     })
                     .reduce(|| (f64::INFINITY, 0.0), |x, y| (x.0.min(y.0), x.1.max(y.1)));
-                let mut big = BIN_MARGIN * lo;
+                // (No margin where max_dt, not a particle, sets the fastest step.)
+                let mut big = if lo < c.max_dt() { BIN_MARGIN * lo } else { lo };
                 for _ in 0..b.params.levels {
                     if 2.0 * big > hi || 2.0 * big > c.max_dt() {
                         break;

@@ -17,7 +17,6 @@ use grsph_sph_gr::{BlockSystem, FullDissipation, IdealGas, Sph, SphParams, State
 
 type System = Sph<Minkowski, CubicSpline, IdealGas, FullDissipation, 1>;
 
-
 /// Left P = 1000, right P = 0.01, n = 1 on both sides, on 400 equally spaced particles in
 /// [-0.2, 1.2] (open ends), M4 at eta 1.2; started at t = 0 with the pressure jump spread
 /// over a few spacings (ln P a tanh of width 2 dx: a sharp jump of 1e5 fails con2prim at the
