@@ -46,6 +46,8 @@ pub struct ActivePasses {
     pub grad_h: bool,
     /// Reconstructed dissipation: the gradient pass and the limited jumps in the pair loop.
     pub reconstruction: bool,
+    /// Matrix-corrected gradients in the pair forces: the matrix pass and the corrected pairs.
+    pub matrix_forces: bool,
 }
 
 impl core::fmt::Display for ActivePasses {
@@ -60,6 +62,7 @@ impl core::fmt::Display for ActivePasses {
             (self.viscosity_switch, "viscosity_switch"),
             (self.grad_h, "grad_h"),
             (self.reconstruction, "reconstruction"),
+            (self.matrix_forces, "matrix_forces"),
         ];
         let on: Vec<&str> = names.iter().filter(|(b, _)| *b).map(|(_, n)| *n).collect();
         if on.is_empty() {

@@ -6,6 +6,10 @@
 //!   antisymmetric and d_t g = 0);
 //! - L_z = sum_a nu_a (x S_y - y S_x) on axisymmetric spacetimes (pair forces are central; the
 //!   gravity term cancels v^x S_y - v^y S_x by the Killing equation, docs/equations.md 3.7).
+//!
+//! With the matrix-corrected force gradients (`grsph::sph::corrected`) the pair terms stay
+//! antisymmetric, so momentum and energy are conserved as before; the pair forces are no longer
+//! central, so L_z is not (it is not checked there).
 
 use crate::common;
 
@@ -13,8 +17,8 @@ use common::{build, random_cloud};
 use grsph::kernel::{CubicSpline, Kernel};
 use grsph::metric::{KerrBoyerLindquist, KerrSchild, Metric, Minkowski, SchwarzschildIsotropic};
 use grsph::sph::{
-    DissipationModel, FullDissipation, GradientEstimate, Ideal, IdealGas, Limiter, Reconstruction,
-    Sph, SphParams, State,
+    DissipationModel, ForceGradient, FullDissipation, GradientEstimate, Ideal, IdealGas, Limiter,
+    Reconstruction, Sph, SphParams, State,
 };
 use proptest::prelude::*;
 
@@ -63,11 +67,12 @@ fn sums<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
                 + (x * grav.s_dn[1][a]).abs()
                 + (y * grav.s_dn[0][a]).abs());
         for &b in sys.neighbors.neighbors(a) {
-            let t = sys.pair(st, a, b as usize);
+            let (ds, de) = sys.pair_rates(st, a, b as usize);
             let w = nu_a * sys.nu[b as usize];
-            momentum_scale += w * t.x.abs();
-            energy_scale += w * t.y.abs();
-            lz_scale += w * t.x.abs() * (x.abs() + y.abs());
+            let ds = ds.iter().map(|c| c.abs()).sum::<f64>();
+            momentum_scale += w * ds;
+            energy_scale += w * de.abs();
+            lz_scale += w * ds * (x.abs() + y.abs());
         }
     }
     Sums {
@@ -166,6 +171,9 @@ fn energy_and_lz_with<M: Metric, Dm: DissipationModel>(
         s.energy,
         s.energy_scale
     );
+    if params.force_gradient == ForceGradient::Matrix {
+        return;
+    }
     assert!(
         s.lz.abs() <= TOL * s.lz_scale,
         "{}: dL_z/dt = {:e}, scale {:e}",
@@ -208,5 +216,21 @@ proptest! {
         momentum_on_minkowski_with::<FullDissipation, 2>(p, seed, n);
         momentum_on_minkowski_with::<FullDissipation, 3>(p, seed, n);
         energy_and_lz_with::<_, FullDissipation>(KerrSchild::new(1.0, 0.9).unwrap(), p, seed, n + 20);
+    }
+
+    /// The matrix-corrected force gradients keep every pair term antisymmetric: momentum on
+    /// Minkowski and energy on a static spacetime are conserved to round-off, with and without
+    /// dissipation (reconstructed or raw).
+    #[test]
+    fn conservation_with_matrix_corrected_forces(
+        seed in any::<u64>(), n in 40usize..120, recon in any::<bool>(),
+    ) {
+        let mut p = if recon { reconstructed(false, true) } else { SphParams::default() };
+        p.force_gradient = ForceGradient::Matrix;
+        momentum_on_minkowski_with::<Ideal, 1>(p, seed, n);
+        momentum_on_minkowski_with::<FullDissipation, 2>(p, seed, n);
+        momentum_on_minkowski_with::<FullDissipation, 3>(p, seed, n);
+        energy_and_lz_with::<_, Ideal>(KerrSchild::new(1.0, 0.9).unwrap(), p, seed, n + 20);
+        energy_and_lz_with::<_, FullDissipation>(SchwarzschildIsotropic::new(1.0).unwrap(), p, seed, n + 20);
     }
 }

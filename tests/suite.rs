@@ -17,6 +17,7 @@ mod issue_11_kernels;
 mod issue_11_lattices;
 mod issue_11_problems_2d;
 mod issue_11_reconstruction;
+mod issue_13_matrix_forces;
 mod issue_13_michel;
 mod issue_14_block_steps;
 mod issue_14_leapfrog;

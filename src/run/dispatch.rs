@@ -93,6 +93,7 @@ pub(super) fn fluid_passes<M: Metric, Dm: DissipationModel>(scene: &Scene) -> Ac
         grad_h: scene.effects.grad_h,
         reconstruction: (Dm::VISCOSITY || Dm::CONDUCTIVITY)
             && scene.effects.reconstruction != ReconstructionKind::None,
+        matrix_forces: scene.effects.force_gradient == GradientKind::Matrix,
     }
 }
 
@@ -108,6 +109,10 @@ pub(super) fn sph_params(scene: &Scene, kind: KernelKind, d: usize) -> SphParams
             decay: e.decay,
             alpha_u: e.alpha_u,
             reconstruction: reconstruction(e),
+        },
+        force_gradient: match e.force_gradient {
+            GradientKind::Kernel => ForceGradient::Kernel,
+            GradientKind::Matrix => ForceGradient::Matrix,
         },
         ..SphParams::default()
     }

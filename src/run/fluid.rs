@@ -197,6 +197,7 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
         sys.derived.p_guess = p;
         sys.forget_h_rates();
     }
+    let first_step = start.step;
     let from = LoopStart {
         t: start.t,
         step: start.step,
@@ -227,7 +228,7 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
             "grsph: individual time steps: {} big steps, {} evaluations, {} particle updates \
              ({:.3} of one step for all at the finest bin's rate), {} woken by the limiter, \
              finest bin {} of {}",
-            s.steps,
+            s.steps - first_step,
             t.evaluations,
             t.updates,
             t.updates as f64 / b.global_updates.max(1.0),
@@ -429,7 +430,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
                 }
                 big
             }
-            None => sys_timestep(&self.sys, rates, &c),
+            None => self.sys.timestep(rates, &c),
         }
     }
 
@@ -625,15 +626,6 @@ pub(super) const REORDER_EVERY: u64 = 32;
 /// The finest time bin's step as a fraction of the fastest particle's own step at a big step's
 /// start (individual time steps).
 const BIN_MARGIN: f64 = 0.8;
-
-/// The global step of `sys` under control `c`.
-fn sys_timestep<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(
-    sys: &Sph<M, K, E, Dm, D>,
-    rates: &State,
-    c: &TimestepControl,
-) -> f64 {
-    sys.timestep(rates, c)
-}
 
 /// One step of the scene's integrator.
 #[allow(clippy::too_many_arguments)]

@@ -22,7 +22,7 @@ use grsph_metric::{
 use grsph_neighbors::BoxDomain;
 use grsph_sph_gr::con2prim::prim2con_w;
 use grsph_sph_gr::{
-    BlockSystem, Dissipation, DissipationModel, DissipationParams, Eos, Geodesics,
+    BlockSystem, Dissipation, DissipationModel, DissipationParams, Eos, ForceGradient, Geodesics,
     GradientEstimate, Ideal, IdealGas, Limiter, Polytrope, Reconstruction, Sph, SphParams, State,
 };
 use rayon::prelude::*;
@@ -116,6 +116,7 @@ pub fn resolve_passes(scene: &Scene) -> ActivePasses {
         viscosity_switch: !dust && e.viscosity && e.switch,
         grad_h: !dust && e.grad_h,
         reconstruction: !dust && e.viscosity && e.reconstruction != ReconstructionKind::None,
+        matrix_forces: !dust && e.force_gradient == GradientKind::Matrix,
     }
 }
 

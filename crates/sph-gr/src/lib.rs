@@ -36,6 +36,7 @@
 //! ```
 
 pub mod con2prim;
+pub mod corrected;
 mod dust;
 pub mod eos;
 mod params;
@@ -47,8 +48,8 @@ mod system;
 pub use dust::{Geodesics, dust_lorentz};
 pub use eos::{Eos, IdealGas, Polytrope};
 pub use params::{
-    Dissipation, DissipationModel, DissipationParams, FullDissipation, GradientEstimate, Ideal,
-    Limiter, Reconstruction, SphParams,
+    Dissipation, DissipationModel, DissipationParams, ForceGradient, FullDissipation,
+    GradientEstimate, Ideal, Limiter, Reconstruction, SphParams,
 };
 pub use state::{Derived, State};
 pub use system::{BlockSystem, LANES, PairLoop, PairTerms, Sph, Sym3, char_speeds, permute};

@@ -1,6 +1,7 @@
 //! Tuning knobs, with defaults, and the compile-time choice of dissipation terms.
 
 use crate::con2prim::Con2PrimParams;
+pub use crate::corrected::ForceGradient;
 pub use crate::reconstruct::{GradientEstimate, Limiter, Reconstruction};
 
 /// Which artificial dissipation terms exist, decided at compile time: a term that is off is not
@@ -75,6 +76,9 @@ pub struct SphParams {
     pub con2prim: Con2PrimParams,
     /// Dissipation settings.
     pub dissipation: DissipationParams,
+    /// The gradient the momentum and energy equations (and the dissipation) exchange along:
+    /// the kernel's (eqs. 30, 39) or the matrix-corrected one (see [`crate::corrected`]).
+    pub force_gradient: ForceGradient,
 }
 
 impl Default for SphParams {
@@ -86,6 +90,7 @@ impl Default for SphParams {
             skin: 0.15,
             con2prim: Con2PrimParams::default(),
             dissipation: DissipationParams::default(),
+            force_gradient: ForceGradient::Kernel,
         }
     }
 }

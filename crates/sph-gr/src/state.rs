@@ -134,6 +134,12 @@ pub struct Derived {
     /// Particles whose matrix-corrected gradient fell back to the kernel estimate in the last
     /// evaluation (an ill-conditioned matrix).
     pub gradient_fallbacks: usize,
+    /// C_a = Omega_a M_a^-1 of the matrix-corrected force gradients, row-major (empty unless a
+    /// scene asks for them; see [`crate::corrected`]).
+    pub force_matrix: Vec<[[f64; 3]; 3]>,
+    /// Particles whose force matrix was ill-conditioned in the last evaluation (they kept the
+    /// kernel gradient).
+    pub force_matrix_fallbacks: usize,
 }
 
 impl Derived {
@@ -165,6 +171,8 @@ impl Derived {
             con2prim_iterations: _,
             slopes: _,
             gradient_fallbacks: _,
+            force_matrix: _,
+            force_matrix_fallbacks: _,
         } = self;
         for a in [
             h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, inv_h,

@@ -115,12 +115,21 @@ pub(crate) fn scene_text(scene: &Scene) -> Result<String, String> {
     scene.to_toml().map_err(|e| e.to_string())
 }
 
+/// The run folders this invocation has run: a later section asking for the same name and
+/// text reads the run back instead of repeating it (its wall time is counted once).
+static RAN: std::sync::Mutex<Vec<std::path::PathBuf>> = std::sync::Mutex::new(Vec::new());
+
 /// Runs a scene into `root/<name>`, replacing an earlier validation run there (or, with
-/// `--reuse`, reading that run back if it ran the same text to the end).
+/// `--reuse`, reading that run back if it ran the same text to the end; a run this
+/// invocation already made is always read back).
 pub(crate) fn run_scene(root: &Path, name: &str, scene: &Scene) -> Result<Output, String> {
     let text = &scene_text(scene)?;
     let scene = Scene::from_toml(text, name).map_err(|e| e.to_string())?;
     let dir = root.join(name);
+    let ran = RAN.lock().is_ok_and(|r| r.contains(&dir));
+    if ran && let Some(out) = reuse(&dir, text, &scene) {
+        return Ok(out);
+    }
     if REUSE.load(std::sync::atomic::Ordering::Relaxed)
         && let Some(out) = reuse(&dir, text, &scene)
     {
@@ -138,6 +147,9 @@ pub(crate) fn run_scene(root: &Path, name: &str, scene: &Scene) -> Result<Output
     let summary = run(&scene, &opts).map_err(|e| format!("{name}: {e}"))?;
     let wall = start.elapsed().as_secs_f64();
     add_wall(wall);
+    if let Ok(mut r) = RAN.lock() {
+        r.push(dir.clone());
+    }
     let path = summary
         .snapshots
         .last()

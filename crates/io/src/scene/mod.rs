@@ -514,6 +514,9 @@ pub struct EffectsSpec {
     /// Gradient estimate for the reconstruction's slopes (default "kernel"; only with a
     /// reconstruction).
     pub gradient: Option<GradientKind>,
+    /// The gradient the momentum and energy equations exchange along: "kernel" (eqs. 30, 39,
+    /// the default) or "matrix" (matrix-corrected, linearly exact).
+    pub force_gradient: GradientKind,
 }
 
 /// `effects.reconstruction`: off, or the slope limiter of the reconstructed dissipation.
@@ -540,7 +543,8 @@ impl ReconstructionKind {
     }
 }
 
-/// `effects.gradient`: how the reconstruction's slopes are estimated.
+/// `effects.gradient` (how the reconstruction's slopes are estimated) and
+/// `effects.force_gradient` (which gradient the pair forces use).
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum GradientKind {
@@ -574,6 +578,7 @@ impl Default for EffectsSpec {
             alpha_u: 1.0,
             reconstruction: ReconstructionKind::None,
             gradient: None,
+            force_gradient: GradientKind::Kernel,
         }
     }
 }

@@ -549,6 +549,13 @@ impl Scene {
                 "has no effect without effects.reconstruction = \"van_leer\" or \"minmod\"",
             ));
         }
+        if e.force_gradient != GradientKind::Kernel && matches!(self.eos, EosSpec::Dust) {
+            errs.push(bad(
+                "effects.force_gradient",
+                e.force_gradient.name().to_string(),
+                "is a choice of the fluid's pair forces: dust has none (geodesics)",
+            ));
+        }
         let it = &self.integrator;
         note(&mut errs, pos("integrator.courant", it.courant));
         note(&mut errs, pos("integrator.max_dt", it.max_dt));

@@ -64,6 +64,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             if self.reconstructing() {
                 self.gradients(state);
             }
+            self.force_matrices();
             self.pair_forces(state, out);
             self.finish_rates(state, out);
         }

@@ -7,7 +7,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The pair interaction of a with neighbour b: eqs. (30), (39) and (19), plus the
     /// dissipation compiled in by `Dm` (docs/equations.md, section 3.5), on reconstructed jumps
     /// if the parameters ask for them (then [`Sph::gradients`] must have run for this particle
-    /// set: it panics, saying so, if the slopes are missing).
+    /// set: it panics, saying so, if the slopes are missing). Always with the kernel gradients:
+    /// the pair loops use the matrix-corrected ones where the parameters ask for them.
     #[inline]
     pub fn pair(&self, state: &State, a: usize, b: usize) -> PairTerms {
         if self.reconstructing() {
@@ -15,6 +16,25 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             self.pair_with::<true>(state, a, b)
         } else {
             self.pair_with::<false>(state, a, b)
+        }
+    }
+
+    /// The pair's dS_i and de (each to be multiplied by nu_b) as the pair loops compute them:
+    /// with the matrix-corrected gradients where the parameters ask for them (then
+    /// [`Sph::force_matrices`] must have run, as [`Sph::rhs`] does), else [`Sph::pair`]'s.
+    pub fn pair_rates(&self, state: &State, a: usize, b: usize) -> ([f64; 3], f64) {
+        if self.matrix_forces() {
+            self.assert_force_matrices();
+            let (ds, y, _, _) = if self.reconstructing() {
+                self.assert_slopes();
+                self.pair_matrix_with::<true>(state, a, b)
+            } else {
+                self.pair_matrix_with::<false>(state, a, b)
+            };
+            (ds, y)
+        } else {
+            let t = self.pair(state, a, b);
+            (t.e_ab.map(|e| t.x * e), t.y)
         }
     }
 
@@ -40,10 +60,6 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// [`Sph::pair`] with the reconstruction compiled in (`R`) or out.
     #[inline]
     pub(super) fn pair_with<const R: bool>(&self, state: &State, a: usize, b: usize) -> PairTerms {
-        let limiter = match self.params.dissipation.reconstruction {
-            crate::Reconstruction::Linear { limiter, .. } => limiter,
-            crate::Reconstruction::Off => crate::Limiter::VanLeer,
-        };
         let d = &self.derived;
         let sep = self.domain.separation(&self.points[a], &self.points[b]);
         let mut r_vec = [0.0; 3];
@@ -67,41 +83,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let mut y = -(pa * fa * vb_e + pb * fb * va_e);
         if Dm::VISCOSITY || Dm::CONDUCTIVITY {
             let f_bar = 0.5 * (fa + fb);
-            let n_bar = 0.5 * (d.n_comp[a] + d.n_comp[b]);
-            if Dm::VISCOSITY && va_e - vb_e < 0.0 {
-                let ds_e = (0..3)
-                    .map(|k| (state.s_dn[k][a] - state.s_dn[k][b]) * e_ab[k])
-                    .sum::<f64>();
-                if ds_e < 0.0 {
-                    let ds_e = if R {
-                        let (ga, gb) = (d.slopes[a].along_s(&e_ab), d.slopes[b].along_s(&e_ab));
-                        limiter.jump(ds_e, r, ga, gb)
-                    } else {
-                        ds_e
-                    };
-                    let v_sig = self.signal_speed(a, &e_ab).max(self.signal_speed(b, &e_ab));
-                    let alpha = 0.5 * (state.alpha_av[a] + state.alpha_av[b]);
-                    let pi = alpha * v_sig * ds_e / n_bar;
-                    x += pi * f_bar;
-                    y += pi * f_bar * 0.5 * (va_e + vb_e);
-                }
+            let (pi, cond) = self.dissipation::<R>(state, a, b, &e_ab, r, va_e, vb_e);
+            if let Some(pi) = pi {
+                x += pi * f_bar;
+                y += pi * f_bar * 0.5 * (va_e + vb_e);
             }
             if Dm::CONDUCTIVITY {
-                // Conduction moves rest-frame internal energy. At fixed S, e changes by
-                // du / Theta (eq. 32: e = v^i S_i + (1 + u) / Theta), so the exchange in e
-                // carries 1 / Theta_bar; without it a fast particle would lose W times the
-                // internal energy it is meant to give up.
-                let rho_bar = 0.5 * (d.n[a] * d.enthalpy[a] + d.n[b] * d.enthalpy[b]);
-                let v_u = ((d.p[a] - d.p[b]).abs() / rho_bar).sqrt();
-                let theta_bar = 0.5 * (d.theta[a] + d.theta[b]);
-                let du = d.u[a] - d.u[b];
-                let du = if R {
-                    let (ga, gb) = (d.slopes[a].along_u(&e_ab), d.slopes[b].along_u(&e_ab));
-                    limiter.jump(du, r, ga, gb)
-                } else {
-                    du
-                };
-                y += self.params.dissipation.alpha_u * v_u * du / (n_bar * theta_bar) * f_bar;
+                y += cond * f_bar;
             }
         }
         PairTerms {
@@ -111,6 +99,123 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             dn_a: (va_e - vb_e) * fa / d.omega[a],
             dn_b: (va_e - vb_e) * fb / d.omega[b],
         }
+    }
+
+    /// The dissipation of a pair along e_ab (docs/equations.md, section 3.5): the viscosity's
+    /// Pi_ab (None where the pair does not approach or its momentum jump does not converge),
+    /// multiplying the mean kernel gradient in dS and, times the mean velocity along e_ab, in
+    /// de; and the conductivity's coefficient of the mean kernel gradient in de (zero without
+    /// conductivity). Both on reconstructed jumps if `R`.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn dissipation<const R: bool>(
+        &self,
+        state: &State,
+        a: usize,
+        b: usize,
+        e_ab: &[f64; 3],
+        r: f64,
+        va_e: f64,
+        vb_e: f64,
+    ) -> (Option<f64>, f64) {
+        let limiter = match self.params.dissipation.reconstruction {
+            crate::Reconstruction::Linear { limiter, .. } => limiter,
+            crate::Reconstruction::Off => crate::Limiter::VanLeer,
+        };
+        let d = &self.derived;
+        let n_bar = 0.5 * (d.n_comp[a] + d.n_comp[b]);
+        let mut pi = None;
+        if Dm::VISCOSITY && va_e - vb_e < 0.0 {
+            let ds_e = (0..3)
+                .map(|k| (state.s_dn[k][a] - state.s_dn[k][b]) * e_ab[k])
+                .sum::<f64>();
+            if ds_e < 0.0 {
+                let ds_e = if R {
+                    let (ga, gb) = (d.slopes[a].along_s(e_ab), d.slopes[b].along_s(e_ab));
+                    limiter.jump(ds_e, r, ga, gb)
+                } else {
+                    ds_e
+                };
+                let v_sig = self.signal_speed(a, e_ab).max(self.signal_speed(b, e_ab));
+                let alpha = 0.5 * (state.alpha_av[a] + state.alpha_av[b]);
+                pi = Some(alpha * v_sig * ds_e / n_bar);
+            }
+        }
+        let mut cond = 0.0;
+        if Dm::CONDUCTIVITY {
+            // Conduction moves rest-frame internal energy. At fixed S, e changes by
+            // du / Theta (eq. 32: e = v^i S_i + (1 + u) / Theta), so the exchange in e
+            // carries 1 / Theta_bar; without it a fast particle would lose W times the
+            // internal energy it is meant to give up.
+            let rho_bar = 0.5 * (d.n[a] * d.enthalpy[a] + d.n[b] * d.enthalpy[b]);
+            let v_u = ((d.p[a] - d.p[b]).abs() / rho_bar).sqrt();
+            let theta_bar = 0.5 * (d.theta[a] + d.theta[b]);
+            let du = d.u[a] - d.u[b];
+            let du = if R {
+                let (ga, gb) = (d.slopes[a].along_u(e_ab), d.slopes[b].along_u(e_ab));
+                limiter.jump(du, r, ga, gb)
+            } else {
+                du
+            };
+            cond = self.params.dissipation.alpha_u * v_u * du / (n_bar * theta_bar);
+        }
+        (pi, cond)
+    }
+
+    /// [`Sph::pair_with`] with the matrix-corrected gradients (`crate::corrected`): every
+    /// kernel gradient of a's smoothing length multiplied by C_a, of b's by C_b
+    /// (`derived.force_matrix`, from [`Sph::force_matrices`]). Returns the pair's dS_i (to be
+    /// multiplied by nu_b), de and the dN/dt terms (the latter with the plain kernel, eq. 19).
+    #[inline]
+    pub(super) fn pair_matrix_with<const R: bool>(
+        &self,
+        state: &State,
+        a: usize,
+        b: usize,
+    ) -> ([f64; 3], f64, f64, f64) {
+        let d = &self.derived;
+        let sep = self.domain.separation(&self.points[a], &self.points[b]);
+        let mut r_vec = [0.0; 3];
+        r_vec[..D].copy_from_slice(&sep);
+        let r2 = r_vec[0] * r_vec[0] + r_vec[1] * r_vec[1] + r_vec[2] * r_vec[2];
+        let reach = K::SUPPORT * d.h[a].max(d.h[b]);
+        if r2 == 0.0 || r2 >= reach * reach {
+            return ([0.0; 3], 0.0, 0.0, 0.0);
+        }
+        let r = r2.sqrt();
+        let e_ab = [r_vec[0] / r, r_vec[1] / r, r_vec[2] / r];
+        let fa = self.kernel.dw_dr_inv::<D>(r, d.inv_h[a]);
+        let fb = self.kernel.dw_dr_inv::<D>(r, d.inv_h[b]);
+        let ga = crate::corrected::apply(&d.force_matrix[a], &e_ab.map(|e| fa * e));
+        let gb = crate::corrected::apply(&d.force_matrix[b], &e_ab.map(|e| fb * e));
+        let (pa, pb) = (d.p_tilde[a], d.p_tilde[b]);
+        let va = [d.v_up[0][a], d.v_up[1][a], d.v_up[2][a]];
+        let vb = [d.v_up[0][b], d.v_up[1][b], d.v_up[2][b]];
+        let dot = |u: &[f64; 3], w: &[f64; 3]| u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+        let (va_e, vb_e) = (dot(&va, &e_ab), dot(&vb, &e_ab));
+        // eqs. (30), (39) with grad_a W_ab(h_a) -> G_a, grad_a W_ab(h_b) -> G_b.
+        let mut ds: [f64; 3] = core::array::from_fn(|k| -(pa * ga[k] + pb * gb[k]));
+        let mut y = -(pa * dot(&vb, &ga) + pb * dot(&va, &gb));
+        if Dm::VISCOSITY || Dm::CONDUCTIVITY {
+            let g_bar: [f64; 3] = core::array::from_fn(|k| 0.5 * (ga[k] + gb[k]));
+            let (pi, cond) = self.dissipation::<R>(state, a, b, &e_ab, r, va_e, vb_e);
+            if let Some(pi) = pi {
+                for k in 0..3 {
+                    ds[k] += pi * g_bar[k];
+                }
+                let v_mid: [f64; 3] = core::array::from_fn(|k| 0.5 * (va[k] + vb[k]));
+                y += pi * dot(&v_mid, &g_bar);
+            }
+            if Dm::CONDUCTIVITY {
+                y += cond * dot(&e_ab, &g_bar);
+            }
+        }
+        (
+            ds,
+            y,
+            (va_e - vb_e) * fa / d.omega[a],
+            (va_e - vb_e) * fb / d.omega[b],
+        )
     }
 
     /// Largest |characteristic speed| of particle `a` along direction `e`.
@@ -155,6 +260,40 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             }
             (ds, de, dn)
         });
+    }
+
+    /// The one-sided pair loop with the matrix-corrected gradients ([`Sph::pair_matrix_with`]).
+    pub(super) fn pair_forces_matrix<const R: bool>(&mut self, state: &State, out: &mut State) {
+        if R {
+            self.assert_slopes();
+        }
+        self.assert_force_matrices();
+        self.one_sided(out, |this, a| {
+            let (mut ds, mut de, mut dn) = ([0.0; 3], 0.0, 0.0);
+            for &b in this.neighbors.neighbors(a) {
+                let b = b as usize;
+                let (s, y, dn_a, _) = this.pair_matrix_with::<R>(state, a, b);
+                let nu_b = this.nu[b];
+                for k in 0..3 {
+                    ds[k] += nu_b * s[k];
+                }
+                de += nu_b * y;
+                dn += nu_b * dn_a;
+            }
+            (ds, de, dn)
+        });
+    }
+
+    /// The matrix-corrected pair terms read every particle's C: a clear message instead of an
+    /// index out of bounds when [`Sph::force_matrices`] was not run (`rhs` always runs it).
+    pub(super) fn assert_force_matrices(&self) {
+        assert!(
+            self.derived.force_matrix.len() == self.len(),
+            "matrix-corrected forces are on: call Sph::force_matrices after Sph::density and \
+             before the pair loop (matrices for {} of {} particles)",
+            self.derived.force_matrix.len(),
+            self.len()
+        );
     }
 
     /// The frame of a one-sided pair loop: `sums(self, a)` gives particle a's pair sums
@@ -208,22 +347,38 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         count_pair_loop::<Dm>();
         let n = self.len();
         let mut dn = vec![0.0; n];
+        let matrix = self.matrix_forces();
+        if matrix {
+            self.assert_force_matrices();
+        }
+        if self.reconstructing() {
+            self.assert_slopes();
+        }
         for a in 0..n {
             for &b in self.neighbors.neighbors(a) {
                 let b = b as usize;
                 if b <= a {
                     continue;
                 }
-                let t = self.pair(state, a, b);
+                let (ds, y, dn_a, dn_b) = if matrix {
+                    if self.reconstructing() {
+                        self.pair_matrix_with::<true>(state, a, b)
+                    } else {
+                        self.pair_matrix_with::<false>(state, a, b)
+                    }
+                } else {
+                    let t = self.pair(state, a, b);
+                    (t.e_ab.map(|e| t.x * e), t.y, t.dn_a, t.dn_b)
+                };
                 let (nu_a, nu_b) = (self.nu[a], self.nu[b]);
                 for k in 0..3 {
-                    out.s_dn[k][a] += nu_b * t.x * t.e_ab[k];
-                    out.s_dn[k][b] -= nu_a * t.x * t.e_ab[k];
+                    out.s_dn[k][a] += nu_b * ds[k];
+                    out.s_dn[k][b] -= nu_a * ds[k];
                 }
-                out.e[a] += nu_b * t.y;
-                out.e[b] -= nu_a * t.y;
-                dn[a] += nu_b * t.dn_a;
-                dn[b] += nu_a * t.dn_b;
+                out.e[a] += nu_b * y;
+                out.e[b] -= nu_a * y;
+                dn[a] += nu_b * dn_a;
+                dn[b] += nu_a * dn_b;
             }
         }
         for a in 0..n {

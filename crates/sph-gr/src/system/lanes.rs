@@ -412,6 +412,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// where it can.
     pub fn pair_forces_using(&mut self, kind: PairLoop, state: &State, out: &mut State) {
         match (self.reconstructing(), kind) {
+            (r, _) if self.matrix_forces() => {
+                if r {
+                    self.pair_forces_matrix::<true>(state, out);
+                } else {
+                    self.pair_forces_matrix::<false>(state, out);
+                }
+            }
             (true, _) => self.pair_forces_with::<true>(state, out),
             (false, PairLoop::Scalar) => self.pair_forces_with::<false>(state, out),
             (false, PairLoop::Lanes) => self.pair_forces_lanes(state, out, false),

@@ -240,7 +240,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// 1. [`Sph::density`] (`system/density.rs`): h and N, Omega, the candidate lists;
     /// 2. [`Sph::primitives`] (`system/primitives.rs`): con2prim, speeds, and the gravity
     ///    sources, which it *writes* into `out` (overwriting it);
-    /// 3. the slopes of the reconstructed dissipation, when that is on (`reconstruct.rs`);
+    /// 3. the slopes of the reconstructed dissipation, when that is on (`reconstruct.rs`), and
+    ///    the matrices of the matrix-corrected gradients, when those are on (`corrected.rs`);
     /// 4. [`Sph::pair_forces`] (`system/forces.rs`), which *adds* the pair terms to `out`;
     /// 5. [`Sph::finish_rates`]: dx/dt and the viscosity switch's d alpha/dt.
     ///
@@ -258,6 +259,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if self.reconstructing() {
             self.gradients(state);
         }
+        self.force_matrices();
         self.pair_forces(state, out);
         self.finish_rates(state, out);
         self.record_h_rates(t);

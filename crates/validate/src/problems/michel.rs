@@ -155,11 +155,16 @@ fn held(s: &Snapshot, a: usize) -> bool {
 /// Relative volume-weighted L1 of n and u^r over the window's free (not held) particles, and
 /// the mean particle flux there.
 fn errors(s: &Snapshot, ex: &dyn Fn(f64) -> (f64, f64)) -> (f64, f64, f64) {
+    errors_in(s, ex, WINDOW)
+}
+
+/// [`errors`] over the radii `window`.
+fn errors_in(s: &Snapshot, ex: &dyn Fn(f64) -> (f64, f64), window: (f64, f64)) -> (f64, f64, f64) {
     let vol = volumes(s);
     let (mut dn, mut sn, mut du, mut su, mut flux, mut cnt) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     for a in 0..s.len() {
         let (r, ur, f) = radial(s, a);
-        if !(WINDOW.0..=WINDOW.1).contains(&r) || held(s, a) {
+        if !(window.0..=window.1).contains(&r) || held(s, a) {
             continue;
         }
         let (n, u) = ex(r);
@@ -181,10 +186,20 @@ fn mean_errors(
     from: f64,
     ex: &dyn Fn(f64) -> (f64, f64),
 ) -> Result<(f64, f64, f64, usize), String> {
+    mean_errors_in(out, from, ex, WINDOW)
+}
+
+/// [`mean_errors`] over the radii `window`.
+fn mean_errors_in(
+    out: &Output,
+    from: f64,
+    ex: &dyn Fn(f64) -> (f64, f64),
+    window: (f64, f64),
+) -> Result<(f64, f64, f64, usize), String> {
     let (mut n, mut u, mut f, mut k) = (0.0, 0.0, 0.0, 0usize);
     for s in all_snapshots(out)? {
         if s.time >= from * (1.0 - 1e-12) {
-            let e = errors(&s, ex);
+            let e = errors_in(&s, ex, window);
             n += e.0;
             u += e.1;
             f += e.2;
@@ -734,4 +749,62 @@ pub(super) fn michel_kernels(ctx: &Ctx) -> Result<Section, String> {
 /// A study's check: the chosen setting's figure over the best one's is 1 (to round-off).
 fn chosen_is_best(what: &str, chosen: f64, best: f64, reason: &str) -> Check {
     Check::new(what, chosen / best, Cmp::AtMost, 1.0 + 1e-12, reason)
+}
+
+/// The resolution of the force-gradient comparison (its kernel-gradient run is the Michel
+/// case's own run at this count, read back).
+const GRADIENT_COUNT: usize = 24_000;
+/// The sub-windows the comparison splits the window into: the supersonic inner part, the sonic
+/// region (r_c = 8M) and the subsonic outer part.
+const SUB_WINDOWS: [(f64, f64); 3] = [(3.0, 6.0), (6.0, 9.0), (9.0, 15.0)];
+
+/// The Michel case with the kernel gradients of eqs. (30), (39) against the matrix-corrected
+/// ones (`effects.force_gradient`), with the error split by radius.
+pub(super) fn michel_gradients(ctx: &Ctx) -> Result<Section, String> {
+    let mut sec = Section {
+        title: "Michel accretion: kernel against matrix-corrected force gradients".into(),
+        ..Section::default()
+    };
+    let _ = writeln!(
+        sec.body,
+        "The Michel case below (spin 0, r_c = 8M, to t = {T_END}M) with the pair forces along \
+         the kernel gradients of eqs. (30) and (39) (`effects.force_gradient = \"kernel\"`, the \
+         case below) and along the matrix-corrected gradients (`\"matrix\"`, docs/equations.md \
+         3.5b), exact for linear fields on the disordered shells where the kernel gradients are not. \
+         Relative volume-weighted L1 averaged over the snapshots at t >= {AVERAGE_FROM}M, over \
+         the whole window and over three parts of it.\n\n\
+         | gradient | particles | L1(n)/n 3-15M | L1(u^r)/u^r 3-15M | L1(u^r) 3-6M | L1(u^r) 6-9M | L1(u^r) 9-15M | L1(n) 3-6M | L1(n) 9-15M | Mdot / exact | steps | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let (ex, mdot) = exact(Case::Michel)?;
+    for count in [GRADIENT_COUNT] {
+        for matrix in [false, true] {
+            let mut scene = inflow_scene(Case::Michel, count, T_END, 0.0, None);
+            let name = if matrix {
+                scene.effects.force_gradient = grsph_io::scene::GradientKind::Matrix;
+                format!("michel_matrix_{count}")
+            } else {
+                format!("michel_{count}")
+            };
+            let out = run_scene(&ctx.runs, &name, &scene)?;
+            let (ln, lu, f, _) = mean_errors(&out, AVERAGE_FROM, &*ex)?;
+            let mut parts = Vec::new();
+            for w in SUB_WINDOWS {
+                parts.push(mean_errors_in(&out, AVERAGE_FROM, &*ex, w)?);
+            }
+            let _ = writeln!(
+                sec.body,
+                "| {} | {count} | {ln:.4} | {lu:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} | {} | {:.1} |",
+                if matrix { "matrix" } else { "kernel" },
+                parts[0].1,
+                parts[1].1,
+                parts[2].1,
+                parts[0].0,
+                parts[2].0,
+                f / mdot,
+                out.summary.steps,
+                out.wall
+            );
+        }
+    }
+    Ok(sec)
 }

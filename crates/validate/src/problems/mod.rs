@@ -62,6 +62,7 @@ pub(crate) fn all() -> Vec<Problem> {
         p("michel_kernels", false, michel::michel_kernels),
         p("geodesic_inflow", false, michel::geodesic_inflow),
         p("michel", false, michel::michel),
+        p("michel_gradients", false, michel::michel_gradients),
         p("michel_spin", false, michel::michel_spin),
     ]
 }
