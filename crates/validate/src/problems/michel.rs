@@ -41,6 +41,23 @@ const R_ACC_SPIN: f64 = 2.3;
 /// Gamma = 5/3 the ratio does not depend on r), density 1 at 10M.
 const COLD_K: f64 = 1.2e-7;
 
+/// The Michel case's eta at `count` particles: 1.3 (the kernel study's choice, at 12000) times
+/// (count / 12000)^0.079, so 1.373 at 24000 and 1.45 at 48000; the neighbour number grows like
+/// count^0.24. At a fixed neighbour number SPH's zeroth-order error does not fall with the
+/// particle spacing, so the error stops converging (at eta 1.3: L1(u^r) 0.82%, 0.76%, 1.03% at
+/// 12k, 24k, 48k); convergence needs the neighbour number to grow with the particle number
+/// (Zhu, Hernquist & Li 2015, ApJ 800, 6). The exponent puts 48000 at eta 1.45, where one run
+/// (this code, 2026-12-22) gave L1(u^r) 0.40% against 1.03% at 1.3.
+fn growing_eta(count: usize) -> f64 {
+    let exponent = (1.45 / INFLOW_KERNEL.1).ln() / (COUNTS[2] as f64 / COUNTS[0] as f64).ln();
+    INFLOW_KERNEL.1 * (count as f64 / COUNTS[0] as f64).powf(exponent)
+}
+
+/// M6's mean neighbour number at `eta`: 4 pi (3 eta)^3 / 3.
+fn neighbours(eta: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * (3.0 * eta).powi(3)
+}
+
 /// The flow a case runs.
 #[derive(Clone, Copy)]
 enum Case {
@@ -359,11 +376,11 @@ fn run_three(
     };
     for count in counts(case) {
         let name = format!("{tag}_{count}");
-        let out = run_scene(
-            &ctx.runs,
-            &name,
-            &inflow_scene(case, count, T_END, spin, None),
-        )?;
+        let mut scene = inflow_scene(case, count, T_END, spin, None);
+        if matches!(case, Case::Michel) && spin == 0.0 {
+            scene.kernel.eta = Some(growing_eta(count));
+        }
+        let out = run_scene(&ctx.runs, &name, &scene)?;
         let first = Snapshot::read(out.summary.snapshots.first().ok_or("no snapshot")?)
             .map_err(|e| e.to_string())?;
         let (ln, lu, f, _) = mean_errors(&out, AVERAGE_FROM, &*ex)?;
@@ -522,8 +539,21 @@ pub(super) fn michel(ctx: &Ctx) -> Result<Section, String> {
     let _ = writeln!(
         sec.body,
         "Michel's (1972) transonic inflow with sonic radius r_c = 8M, Gamma = 5/3 and n = 1 at \
-         r_c (grsph-exact::michel: K = {:.6}, u^r(r_c) = {:.6}), spin 0. {SETUP}\n",
-        sol.k, -sol.u_c
+         r_c (grsph-exact::michel: K = {:.6}, u^r(r_c) = {:.6}), spin 0. {SETUP} Here, unlike \
+         the other inflow cases, eta grows with the particle number, eta = 1.3 (N / {}) ^ 0.079 \
+         ({:.3}, {:.3} and {:.3}; about {:.0}, {:.0} and {:.0} neighbours): at a fixed eta of 1.3 \
+         the errors stopped converging (L1(u^r) 0.82%, 0.76% and 1.03%), SPH's zeroth-order error \
+         not falling with the spacing; convergence needs a neighbour number that grows with the \
+         particle number (Zhu, Hernquist & Li 2015, ApJ 800, 6).\n",
+        sol.k,
+        -sol.u_c,
+        COUNTS[0],
+        growing_eta(COUNTS[0]),
+        growing_eta(COUNTS[1]),
+        growing_eta(COUNTS[2]),
+        neighbours(growing_eta(COUNTS[0])),
+        neighbours(growing_eta(COUNTS[1])),
+        neighbours(growing_eta(COUNTS[2])),
     );
     exact_case(ctx, &mut sec, "michel", Case::Michel, "Michel")?;
     Ok(sec)
@@ -751,8 +781,7 @@ fn chosen_is_best(what: &str, chosen: f64, best: f64, reason: &str) -> Check {
     Check::new(what, chosen / best, Cmp::AtMost, 1.0 + 1e-12, reason)
 }
 
-/// The resolution of the force-gradient comparison (its kernel-gradient run is the Michel
-/// case's own run at this count, read back).
+/// The resolution of the force-gradient comparison.
 const GRADIENT_COUNT: usize = 24_000;
 /// The sub-windows the comparison splits the window into: the supersonic inner part, the sonic
 /// region (r_c = 8M) and the subsonic outer part.
@@ -767,10 +796,11 @@ pub(super) fn michel_gradients(ctx: &Ctx) -> Result<Section, String> {
     };
     let _ = writeln!(
         sec.body,
-        "The Michel case below (spin 0, r_c = 8M, to t = {T_END}M) with the pair forces along \
-         the kernel gradients of eqs. (30) and (39) (`effects.force_gradient = \"kernel\"`, the \
-         case below) and along the matrix-corrected gradients (`\"matrix\"`, docs/equations.md \
-         3.5b), exact for linear fields on the disordered shells where the kernel gradients are not. \
+        "The Michel case above (spin 0, r_c = 8M, to t = {T_END}M) with the pair forces along \
+         the kernel gradients of eqs. (30) and (39) (`effects.force_gradient = \"kernel\"`) and \
+         along the matrix-corrected gradients (`\"matrix\"`, docs/equations.md 3.5b), exact for \
+         linear fields on the disordered shells where the kernel gradients are not; both at the \
+         inflow cases' eta = 1.3, not the growing eta of the case above. \
          Relative volume-weighted L1 averaged over the snapshots at t >= {AVERAGE_FROM}M, over \
          the whole window and over three parts of it.\n\n\
          | gradient | particles | L1(n)/n 3-15M | L1(u^r)/u^r 3-15M | L1(u^r) 3-6M | L1(u^r) 6-9M | L1(u^r) 9-15M | L1(n) 3-6M | L1(n) 9-15M | Mdot / exact | steps | wall (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
@@ -783,7 +813,7 @@ pub(super) fn michel_gradients(ctx: &Ctx) -> Result<Section, String> {
                 scene.effects.force_gradient = grsph_io::scene::GradientKind::Matrix;
                 format!("michel_matrix_{count}")
             } else {
-                format!("michel_{count}")
+                format!("michel_kernel_{count}")
             };
             let out = run_scene(&ctx.runs, &name, &scene)?;
             let (ln, lu, f, _) = mean_errors(&out, AVERAGE_FROM, &*ex)?;
