@@ -5,7 +5,7 @@
 
 use crate::RunError;
 use grsph_io::Snapshot;
-use grsph_io::scene::{EosSpec, ParticlesSpec, Scene};
+use grsph_io::scene::{EosSpec, GradientKind, ParticlesSpec, ReconstructionKind, Scene};
 use std::path::Path;
 
 /// Bytes per fluid particle that do not grow with the neighbour number: the state and the
@@ -34,14 +34,36 @@ pub fn fluid_bytes_per_particle(d: usize, support: f64, eta: f64) -> f64 {
     FLUID_FIXED_BYTES + BYTES_PER_LISTED * listed
 }
 
-/// [`fluid_bytes_per_particle`] for a scene's dimension and kernel.
+/// Bytes per particle of the reconstruction's slopes (`effects.reconstruction`): d_j S_i and
+/// d_j u, twelve f64.
+pub const SLOPE_BYTES: f64 = 96.0;
+
+/// Bytes per particle of the matrix-corrected force gradients (`effects.force_gradient =
+/// "matrix"`): one 3 x 3 matrix of f64.
+pub const FORCE_MATRIX_BYTES: f64 = 72.0;
+
+/// [`fluid_bytes_per_particle`] for a scene's dimension and kernel, plus the per-particle
+/// arrays of the effects it switches on ([`SLOPE_BYTES`], [`FORCE_MATRIX_BYTES`]).
 pub fn scene_fluid_bytes_per_particle(scene: &Scene) -> f64 {
     let d = scene.dimension;
     let eta = scene
         .kernel
         .eta
         .unwrap_or_else(|| scene.kernel.kind.default_eta(d));
+    let effects = &scene.effects;
+    let slopes = if effects.reconstruction == ReconstructionKind::None {
+        0.0
+    } else {
+        SLOPE_BYTES
+    };
+    let matrices = if effects.force_gradient == GradientKind::Matrix {
+        FORCE_MATRIX_BYTES
+    } else {
+        0.0
+    };
     fluid_bytes_per_particle(d, crate::setup::kernel_support(scene.kernel.kind), eta)
+        + slopes
+        + matrices
 }
 
 /// Bytes per dust particle (state, integrator stages, snapshot buffers; no neighbour lists).

@@ -137,6 +137,30 @@ fn impossible_sizes_are_refused_before_allocation_with_the_figure() {
     assert!(check_size("box.toml", &est, Some(4 << 30)).is_ok());
 }
 
+/// The estimate counts the per-particle arrays of the effects a scene switches on: the
+/// reconstruction's slopes (twelve f64) and the force matrices (nine f64), nothing otherwise.
+#[test]
+fn the_memory_estimate_counts_the_effects_arrays() {
+    use grsph::preflight::{FORCE_MATRIX_BYTES, SLOPE_BYTES, estimate};
+    let per = |extra: &str| {
+        let s = Scene::from_toml(&tube(0.1, extra), "tube.toml").unwrap();
+        let e = estimate(&s);
+        e.bytes / e.particles
+    };
+    let plain = per("");
+    let slopes = per("[effects]\nreconstruction = \"van_leer\"\n");
+    let both = per("[effects]\nreconstruction = \"minmod\"\nforce_gradient = \"matrix\"\n");
+    // Sums of a few hundred bytes: exact in f64 but for the estimate's own rounding, far below 1e-9.
+    assert!(
+        (slopes - plain - SLOPE_BYTES).abs() < 1e-9,
+        "{plain} {slopes}"
+    );
+    assert!(
+        (both - plain - SLOPE_BYTES - FORCE_MATRIX_BYTES).abs() < 1e-9,
+        "{plain} {both}"
+    );
+}
+
 #[test]
 fn without_every_the_first_and_last_states_are_written() {
     let text = tube(0.05, "");

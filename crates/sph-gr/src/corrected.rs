@@ -106,16 +106,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// Omega_a M_a^-1 of particle a, or `None` for an ill-conditioned M_a.
     fn force_matrix_of(&self, a: usize) -> Option<[[f64; 3]; 3]> {
         let d = &self.derived;
-        let reach = K::SUPPORT * d.h[a];
         let mut m = [[0.0; 3]; 3];
-        for &b in self.neighbors.neighbors(a) {
-            let b = b as usize;
-            let sep = self.domain.separation(&self.points[a], &self.points[b]);
-            let r2: f64 = sep.iter().map(|x| x * x).sum();
-            if r2 == 0.0 || r2 >= reach * reach {
-                continue;
-            }
-            let r = r2.sqrt();
+        self.for_each_in_own_support(a, |b, sep, r| {
             // V_b (x_b - x_a)^i d_j W_ab(h_a) = -V_b (dW/dr / r) sep^i sep^j.
             let f = self.nu[b] / d.n_comp[b] * self.kernel.dw_dr_inv::<D>(r, d.inv_h[a]) / r;
             for i in 0..D {
@@ -123,21 +115,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     m[i][j] -= f * sep[i] * sep[j];
                 }
             }
-        }
-        let trace = (0..D).map(|k| m[k][k]).sum::<f64>() / D as f64;
-        // det M, with unit diagonal beyond the dimension.
-        let mut m3 = m;
-        for k in D..3 {
-            m3[k][k] = 1.0;
-        }
-        let det = m3[0][0] * (m3[1][1] * m3[2][2] - m3[1][2] * m3[2][1])
-            - m3[0][1] * (m3[1][0] * m3[2][2] - m3[1][2] * m3[2][0])
-            + m3[0][2] * (m3[1][0] * m3[2][1] - m3[1][1] * m3[2][0]);
-        let inv = SMatrix::<f64, D, D>::from_fn(|i, j| m[i][j]);
-        if !(det.abs() >= crate::reconstruct::MATRIX_MIN_RELATIVE_DET * trace.abs().powi(D as i32))
-        {
+        });
+        if !crate::reconstruct::well_conditioned::<D>(&m) {
             return None;
         }
+        let inv = SMatrix::<f64, D, D>::from_fn(|i, j| m[i][j]);
         let inv = inv.try_inverse()?;
         let omega = d.omega[a];
         let mut c = IDENTITY;

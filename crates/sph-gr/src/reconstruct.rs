@@ -153,7 +153,44 @@ impl Slopes {
 /// estimate for that particle, counted in [`crate::Derived::gradient_fallbacks`].
 pub const MATRIX_MIN_RELATIVE_DET: f64 = 1e-4;
 
+/// Whether a D x D moment matrix M (in the top-left of `m`) is well enough conditioned to invert:
+/// |det M| at least [`MATRIX_MIN_RELATIVE_DET`] times (tr M / D)^D. Shared by the slopes' and
+/// the forces' matrix corrections.
+pub(crate) fn well_conditioned<const D: usize>(m: &[[f64; 3]; 3]) -> bool {
+    // det M, with unit diagonal beyond the dimension.
+    let mut m3 = *m;
+    for k in D..3 {
+        m3[k][k] = 1.0;
+    }
+    let det = m3[0][0] * (m3[1][1] * m3[2][2] - m3[1][2] * m3[2][1])
+        - m3[0][1] * (m3[1][0] * m3[2][2] - m3[1][2] * m3[2][0])
+        + m3[0][2] * (m3[1][0] * m3[2][1] - m3[1][1] * m3[2][0]);
+    let trace = (0..D).map(|k| m[k][k]).sum::<f64>() / D as f64;
+    det.abs() >= MATRIX_MIN_RELATIVE_DET * trace.abs().powi(D as i32)
+}
+
 impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, K, E, Dm, D> {
+    /// Calls `f(b, x_a - x_b, |x_a - x_b|)` for every listed neighbour b of a inside a's own
+    /// kernel support (K::SUPPORT h_a), in list order, a itself (zero separation) left out: the
+    /// sums of the matrix-corrected gradients.
+    #[inline]
+    pub(crate) fn for_each_in_own_support(
+        &self,
+        a: usize,
+        mut f: impl FnMut(usize, [f64; D], f64),
+    ) {
+        let reach = K::SUPPORT * self.derived.h[a];
+        for &b in self.neighbors.neighbors(a) {
+            let b = b as usize;
+            let sep = self.domain.separation(&self.points[a], &self.points[b]);
+            let r2: f64 = sep.iter().map(|x| x * x).sum();
+            if r2 == 0.0 || r2 >= reach * reach {
+                continue;
+            }
+            f(b, sep, r2.sqrt());
+        }
+    }
+
     /// The gradients of S_i and u at every particle for the reconstruction (a no-op when the
     /// parameters ask for none). Needs the densities and primitives of this evaluation
     /// ([`Sph::density`], [`Sph::primitives`]); each particle sums its own list in order, so the
@@ -202,17 +239,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// M^ij = sum_b V_b (x_b - x_a)^i d_j W_ab(h_a)).
     fn gradient_sums(&self, a: usize, state: &State, matrix: bool) -> (Slopes, [[f64; 3]; 3]) {
         let d = &self.derived;
-        let reach = K::SUPPORT * d.h[a];
         let mut m = [[0.0; 3]; 3];
         let mut e = Slopes::default();
-        for &b in self.neighbors.neighbors(a) {
-            let b = b as usize;
-            let sep = self.domain.separation(&self.points[a], &self.points[b]);
-            let r2: f64 = sep.iter().map(|x| x * x).sum();
-            if r2 == 0.0 || r2 >= reach * reach {
-                continue;
-            }
-            let r = r2.sqrt();
+        self.for_each_in_own_support(a, |b, sep, r| {
             let w = if matrix {
                 self.nu[b] / d.n_comp[b]
             } else {
@@ -234,7 +263,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     }
                 }
             }
-        }
+        });
         (e, m)
     }
 
@@ -255,16 +284,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
 /// Solves sum_i G_i M^ij = E^j (G = (M^T)^-1 E) for every field of `e`, or `None` if M is
 /// singular or worse conditioned than [`MATRIX_MIN_RELATIVE_DET`].
 fn solve_transposed<const D: usize>(m: &[[f64; 3]; 3], e: &Slopes) -> Option<Slopes> {
-    // det M (equal to det M^T), with unit diagonal beyond the dimension.
-    let mut m3 = *m;
-    for k in D..3 {
-        m3[k][k] = 1.0;
-    }
-    let det = m3[0][0] * (m3[1][1] * m3[2][2] - m3[1][2] * m3[2][1])
-        - m3[0][1] * (m3[1][0] * m3[2][2] - m3[1][2] * m3[2][0])
-        + m3[0][2] * (m3[1][0] * m3[2][1] - m3[1][1] * m3[2][0]);
-    let trace = (0..D).map(|k| m[k][k]).sum::<f64>() / D as f64;
-    if !(det.abs() >= MATRIX_MIN_RELATIVE_DET * trace.abs().powi(D as i32)) {
+    // (det M equals det M^T.)
+    if !well_conditioned::<D>(m) {
         return None;
     }
     let inv = SMatrix::<f64, D, D>::from_fn(|j, i| m[i][j]).try_inverse()?;

@@ -488,18 +488,7 @@ pub(crate) fn run_one(dir: &Path, max_steps: Option<u64>) -> ExitCode {
 /// /proc (NaN elsewhere). The CPU times in /proc/self/stat are in clock ticks of 1/100 s
 /// (USER_HZ, fixed by the Linux ABI).
 fn self_usage() -> (f64, f64) {
-    let cpu = std::fs::read_to_string("/proc/self/stat")
-        .ok()
-        .and_then(|s| {
-            // Fields after the command name (which may hold spaces) in parentheses.
-            let rest = s.rsplit_once(')')?.1;
-            let f: Vec<&str> = rest.split_whitespace().collect();
-            // utime and stime are fields 14 and 15 of the full line, 12 and 13 of the rest.
-            let ut: f64 = f.get(11)?.parse().ok()?;
-            let st: f64 = f.get(12)?.parse().ok()?;
-            Some((ut + st) / 100.0)
-        })
-        .unwrap_or(f64::NAN);
+    let cpu = crate::scene::process_cpu_seconds();
     let rss = std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {

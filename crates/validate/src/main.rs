@@ -296,10 +296,16 @@ fn main() -> ExitCode {
         if quick { " --quick" } else { "" }
     );
     let _ = writeln!(md, "# Validation report\n");
+    // CI runs the quick subset in the test profile (debug assertions on); same figures, slower.
+    let build = if cfg!(debug_assertions) {
+        "in a build with debug assertions (the test profile)"
+    } else {
+        "in release mode"
+    };
     let _ = writeln!(
         md,
         "Every problem below runs through the scene machinery (`grsph::run::run` on a scene \
-         file's text, exactly as `grsph run` does), in release mode on {threads} threads, and \
+         file's text, exactly as `grsph run` does), {build} on {threads} threads, and \
          is compared with the exact solutions of the `grsph-exact` crate. L1 errors are \
          volume-weighted means over the stated window, sum_a V_a |q_a - q_exact(x_a)| / sum_a V_a \
          with V_a = nu_a / N_a; orders are least-squares slopes of ln L1 against ln(linear \

@@ -17,6 +17,30 @@ pub(crate) struct Output {
     pub(crate) last: Snapshot,
     /// Wall time of the run, seconds.
     pub(crate) wall: f64,
+    /// CPU time (user + system, all threads) of the run, seconds; NaN for a run read back
+    /// that did not record it.
+    pub(crate) cpu: f64,
+}
+
+/// The file beside a run's snapshots recording its wall and CPU time ("wall cpu", seconds).
+const USAGE_FILE: &str = "validate_usage.txt";
+
+/// This process's CPU time (user + system over all its threads, seconds), from Linux's
+/// /proc/self/stat (NaN elsewhere). Its times are in clock ticks of 1/100 s (USER_HZ, fixed by
+/// the Linux ABI).
+pub(crate) fn process_cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|s| {
+            // Fields after the command name (which may hold spaces) in parentheses.
+            let rest = s.rsplit_once(')')?.1;
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            // utime and stime are fields 14 and 15 of the full line, 12 and 13 of the rest.
+            let ut: f64 = f.get(11)?.parse().ok()?;
+            let st: f64 = f.get(12)?.parse().ok()?;
+            Some((ut + st) / 100.0)
+        })
+        .unwrap_or(f64::NAN)
 }
 
 /// Sum of the wall times of the runs since the last [`take_wall`] (bits of an f64).
@@ -63,6 +87,10 @@ fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
     }
     let diag = std::fs::read_to_string(dir.join("diagnostics.csv")).ok()?;
     let wall = diag.lines().last()?.rsplit(',').next()?.parse().ok()?;
+    let cpu = std::fs::read_to_string(dir.join(USAGE_FILE))
+        .ok()
+        .and_then(|u| u.split_whitespace().nth(1)?.parse().ok())
+        .unwrap_or(f64::NAN);
     Some(Output {
         summary: RunSummary {
             steps: last.step,
@@ -79,6 +107,7 @@ fn reuse(dir: &Path, text: &str, scene: &Scene) -> Option<Output> {
         },
         last,
         wall,
+        cpu,
     })
 }
 
@@ -143,10 +172,18 @@ pub(crate) fn run_scene(root: &Path, name: &str, scene: &Scene) -> Result<Output
         overwrite: true,
         ..RunOptions::default()
     };
+    // A usage record left by an earlier run in this folder is not this run's.
+    let _ = std::fs::remove_file(dir.join(USAGE_FILE));
     let start = Instant::now();
+    let cpu_start = process_cpu_seconds();
     let summary = run(&scene, &opts).map_err(|e| format!("{name}: {e}"))?;
     let wall = start.elapsed().as_secs_f64();
+    // The runs of one invocation are serial, so the process's CPU time between these two
+    // readings is this run's.
+    let cpu = process_cpu_seconds() - cpu_start;
     add_wall(wall);
+    std::fs::write(dir.join(USAGE_FILE), format!("{wall} {cpu}\n"))
+        .map_err(|e| format!("{name}: {}: {e}", dir.join(USAGE_FILE).display()))?;
     if let Ok(mut r) = RAN.lock() {
         r.push(dir.clone());
     }
@@ -159,6 +196,7 @@ pub(crate) fn run_scene(root: &Path, name: &str, scene: &Scene) -> Result<Output
         summary,
         last,
         wall,
+        cpu,
     })
 }
 

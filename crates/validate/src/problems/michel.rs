@@ -365,7 +365,7 @@ fn run_three(
     let (ex, mdot) = exact(case)?;
     let _ = writeln!(
         sec.body,
-        "| particles (start) | particles (end) | held from r = | steps | L1(n)/n | L1(u^r)/u^r | Mdot / exact | wall (s) |\n|---|---|---|---|---|---|---|---|"
+        "| particles (start) | particles (end) | held from r = | steps | L1(n)/n | L1(u^r)/u^r | Mdot / exact | wall (s) | CPU (s) |\n|---|---|---|---|---|---|---|---|---|"
     );
     let mut s3 = Series3 {
         outs: Vec::new(),
@@ -377,7 +377,7 @@ fn run_three(
     for count in counts(case) {
         let name = format!("{tag}_{count}");
         let mut scene = inflow_scene(case, count, T_END, spin, None);
-        if matches!(case, Case::Michel) && spin == 0.0 {
+        if matches!(case, Case::Michel) {
             scene.kernel.eta = Some(growing_eta(count));
         }
         let out = run_scene(&ctx.runs, &name, &scene)?;
@@ -390,12 +390,13 @@ fn run_three(
             .fold(f64::INFINITY, f64::min);
         let _ = writeln!(
             sec.body,
-            "| {} | {} | {held_from:.2}M | {} | {ln:.4} | {lu:.4} | {:.4} | {:.1} |",
+            "| {} | {} | {held_from:.2}M | {} | {ln:.4} | {lu:.4} | {:.4} | {:.1} | {:.0} |",
             first.len(),
             out.last.len(),
             out.summary.steps,
             f / mdot,
-            out.wall
+            out.wall,
+            out.cpu
         );
         s3.l1n.push(ln);
         s3.l1u.push(lu);
@@ -528,7 +529,7 @@ fn profile_plot(
     Ok(())
 }
 
-const SETUP: &str = "Kerr-Schild coordinates (horizon-penetrating), accretion radius 2.1M (particles inside are removed and their baryon number, energy and angular momentum recorded), shells injected at 24M: every shell has the same N_s particles on a Fibonacci sphere turned by its own random rotation, one launched every dt_s = nu N_s / Mdot (continuity: the radial spacing is v^r dt_s), N_s set by the radial over on-shell spacing at 24M (the default ratio, from the study below); the domain starts filled with the shells launched earlier, placed along the exact dr/dt; the outermost shells spanning one kernel support are held on the exact solution (positions, S_i, e) every step, and are left out of every figure below (the table says where they start). M6 at eta = 1.3 (about 250 neighbours), SSP-RK3 at Courant 0.3 (dt about 0.4M), no dissipation (a smooth flow). L1 are relative and volume-weighted, sum V |q - q_exact| / sum V |q_exact|, over the free particles at 3M <= r <= 15M, averaged over the snapshots at t = 60, 80 and 100M (a shell takes about 57M from 15M to 3M, so by then the window holds only gas that entered it during the run; single snapshots fluctuate by tens of per cent as shells cross the window's edges); Mdot is the mean over the window and those snapshots of the particles' own flux 4 pi r^2 N |v^r| (N the computing-frame density; on Kerr-Schild sqrt(-g) = 1, so the exact value is 4 pi n |u^r| r^2). Wall times on 2 threads.";
+const SETUP: &str = "Kerr-Schild coordinates (horizon-penetrating), accretion radius 2.1M (particles inside are removed and their baryon number, energy and angular momentum recorded), shells injected at 24M: every shell has the same N_s particles on a Fibonacci sphere turned by its own random rotation, one launched every dt_s = nu N_s / Mdot (continuity: the radial spacing is v^r dt_s), N_s set by the radial over on-shell spacing at 24M (the default ratio, from the study below); the domain starts filled with the shells launched earlier, placed along the exact dr/dt; the outermost shells spanning one kernel support are held on the exact solution (positions, S_i, e) every step, and are left out of every figure below (the table says where they start). M6 at eta = 1.3 (about 250 neighbours), SSP-RK3 at Courant 0.3 (dt about 0.4M), no dissipation (a smooth flow). L1 are relative and volume-weighted, sum V |q - q_exact| / sum V |q_exact|, over the free particles at 3M <= r <= 15M, averaged over the snapshots at t = 60, 80 and 100M (a shell takes about 57M from 15M to 3M, so by then the window holds only gas that entered it during the run; single snapshots fluctuate by tens of per cent as shells cross the window's edges); Mdot is the mean over the window and those snapshots of the particles' own flux 4 pi r^2 N |v^r| (N the computing-frame density; on Kerr-Schild sqrt(-g) = 1, so the exact value is 4 pi n |u^r| r^2). Wall times on 2 threads; CPU times are user + system over both.";
 
 pub(super) fn michel(ctx: &Ctx) -> Result<Section, String> {
     let sol = grsph_exact::michel::Michel::new(1.0, GAMMA, 8.0, 1.0).map_err(|e| e.to_string())?;
@@ -540,7 +541,7 @@ pub(super) fn michel(ctx: &Ctx) -> Result<Section, String> {
         sec.body,
         "Michel's (1972) transonic inflow with sonic radius r_c = 8M, Gamma = 5/3 and n = 1 at \
          r_c (grsph-exact::michel: K = {:.6}, u^r(r_c) = {:.6}), spin 0. {SETUP} Here, unlike \
-         the other inflow cases, eta grows with the particle number, eta = 1.3 (N / {}) ^ 0.079 \
+         the cold inflow, eta grows with the particle number, eta = 1.3 (N / {}) ^ 0.079 \
          ({:.3}, {:.3} and {:.3}; about {:.0}, {:.0} and {:.0} neighbours): at a fixed eta of 1.3 \
          the errors stopped converging (L1(u^r) 0.82%, 0.76% and 1.03%), SPH's zeroth-order error \
          not falling with the spacing; convergence needs a neighbour number that grows with the \
@@ -597,7 +598,11 @@ pub(super) fn michel_spin(ctx: &Ctx) -> Result<Section, String> {
          compare with the spin-0 solution and only show how far spin moves the flow. {SETUP} \
          On this hole the accretion radius is {R_ACC_SPIN}M instead: the Schwarzschild state the \
          shells start with has no physical counterpart inside the ergoregion (|x| up to \
-         sqrt(4M^2 + a^2) = 2.19M on the equator), where no shell may start.\n"
+         sqrt(4M^2 + a^2) = 2.19M on the equator), where no shell may start. As in the \
+         Michel case, eta grows with the particle number ({:.3}, {:.3} and {:.3}).\n",
+        growing_eta(COUNTS[0]),
+        growing_eta(COUNTS[1]),
+        growing_eta(COUNTS[2]),
     );
     let s3 = run_three(ctx, &mut sec, "michel_spin", Case::Michel, SPIN)?;
     let out = s3.outs.last().ok_or("no runs")?;
