@@ -3,9 +3,11 @@
 //! - `ci`: what CI runs: `cargo fmt --check`, `cargo clippy --workspace --all-targets -D warnings`,
 //!   `deny`, `cargo package` of the published crates (the libraries verified: each builds from its
 //!   package; the `grsph` binary package checked without a rebuild),
-//!   then `test`, `validate --quick` and `accuracy --quick`.
+//!   then `test`.
 //! - `test`: the whole test suite: unit, integration and property tests of every crate, benches
-//!   compiled and run once in test mode, and doc tests. Installs the Python h5py and yt packages
+//!   compiled and run once in test mode, doc tests, and the quick validation subset and accuracy
+//!   sweep (`crates/validate/tests/quick.rs` runs `grsph-validate --quick` and `accuracy
+//!   --quick` in the test build, which spares CI a second, release, build of the workspace). Installs the Python h5py and yt packages
 //!   first if they are missing (the snapshot tests open snapshots with them).
 //! - `deny`: `cargo deny check bans licenses sources` (the checks that work offline), installing
 //!   cargo-deny first if it is missing.
@@ -36,7 +38,6 @@ fn main() -> ExitCode {
             .chain(deny())
             .chain(package())
             .chain(tests())
-            .chain([validate(true), accuracy(true)])
             .collect(),
         Some("test") => tests(),
         Some("deny") => deny(),

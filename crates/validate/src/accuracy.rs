@@ -739,6 +739,12 @@ pub(crate) fn main(quick: bool, only: Option<&str>) -> ExitCode {
         start.elapsed().as_secs_f64(),
         report.display()
     );
+    // The full sweep reports a configuration that fails (that is one of its findings); the
+    // quick subset, which CI runs, holds only configurations that must run.
+    if quick && failed > 0 {
+        eprintln!("accuracy --quick: {failed} runs failed (see the report)");
+        return ExitCode::FAILURE;
+    }
     ExitCode::SUCCESS
 }
 
