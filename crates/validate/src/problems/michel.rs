@@ -8,9 +8,9 @@ use super::*;
 /// shells (one kernel support, about 13M) started at 11M and left the window a third of its
 /// width.
 const COUNTS: [usize; 3] = [12_000, 24_000, 48_000];
-/// The cold inflow's resolutions: it meets its targets by 24000, and its run at 48000 (about
-/// 15 min) was not made.
-const COLD_COUNTS: [usize; 3] = [6_000, 12_000, 24_000];
+/// The cold inflow's resolutions: those of the Michel cases (at 6000, as said above, the held
+/// shells narrowed the window, and the order over 6000-24000 came out a pre-asymptotic 5.5).
+const COLD_COUNTS: [usize; 3] = COUNTS;
 
 /// The resolutions of a case.
 fn counts(case: Case) -> [usize; 3] {
