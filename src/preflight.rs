@@ -36,11 +36,11 @@ pub fn fluid_bytes_per_particle(d: usize, support: f64, eta: f64) -> f64 {
 
 /// Bytes per particle of the reconstruction's slopes (`effects.reconstruction`): d_j S_i and
 /// d_j u, twelve f64.
-pub const SLOPE_BYTES: f64 = 96.0;
+pub const SLOPE_BYTES: f64 = std::mem::size_of::<grsph_sph_gr::reconstruct::Slopes>() as f64;
 
 /// Bytes per particle of the matrix-corrected force gradients (`effects.force_gradient =
 /// "matrix"`): one 3 x 3 matrix of f64.
-pub const FORCE_MATRIX_BYTES: f64 = 72.0;
+pub const FORCE_MATRIX_BYTES: f64 = std::mem::size_of::<[[f64; 3]; 3]>() as f64;
 
 /// [`fluid_bytes_per_particle`] for a scene's dimension and kernel, plus the per-particle
 /// arrays of the effects it switches on ([`SLOPE_BYTES`], [`FORCE_MATRIX_BYTES`]).
