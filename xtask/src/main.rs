@@ -128,7 +128,7 @@ fn clippy() -> Step {
     ])
 }
 
-/// `cargo package` of every published crate. The seven libraries are verified: each is built
+/// `cargo package` of every published crate. The eight libraries are verified: each is built
 /// from its packaged files alone against the others' packages, so a file a crate needs but does
 /// not ship, or a manifest that crates.io would refuse, fails here. The `grsph` binary package
 /// is packaged with the libraries (it resolves against their packages, not crates.io) but

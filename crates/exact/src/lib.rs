@@ -8,6 +8,8 @@
 //!   and radial period of eccentric orbits from the orbit integrals.
 //! - [`flrw`]: a homogeneous gas on the expanding flat FLRW background.
 //! - [`michel`]: Michel's (1972) steady spherical accretion onto a Schwarzschild black hole.
+//! - [`lane_emden`]: the Lane-Emden equation and Newtonian polytropes (stars for tidal
+//!   disruption runs).
 //!
 //! Conventions: c = 1, rest-frame baryon (rest-mass) density rho, pressure p, specific enthalpy
 //! h = 1 + Gamma p / ((Gamma - 1) rho), velocity v along x.
@@ -37,6 +39,7 @@
 //! ```
 
 pub mod flrw;
+pub mod lane_emden;
 pub mod michel;
 pub mod orbits;
 pub mod riemann;
