@@ -198,6 +198,8 @@ struct Problem {
     errors: ErrorsFn,
     /// The linear resolution of a level (for the fitted order).
     resolution: fn(f64) -> f64,
+    /// The problem's fixed set-up, in a sentence or two for the report.
+    setup: String,
 }
 
 fn last_snapshot(dir: &Path) -> Result<Snapshot, String> {
@@ -215,10 +217,12 @@ fn riemann_problem(
     levels: Vec<f64>,
 ) -> Problem {
     let c2 = case.clone();
+    let setup = riemann_setup(&case);
     let c = case;
     Problem {
         key,
         title,
+        setup,
         measures: ["L1(n)", "L1(v)", "L1(P)"],
         level_name: "particles along x (left state)",
         configs,
@@ -251,6 +255,48 @@ fn riemann_problem(
     }
 }
 
+/// The fixed part of a Riemann problem's scene, for the report: what the configurations'
+/// knobs (kernel, integrator, Courant number, switch, reconstruction) do not change.
+fn riemann_setup(c: &RiemannCase) -> String {
+    let lattice = if c.dim == 1 {
+        "equal-baryon-number particles on a uniform grid per side".to_owned()
+    } else {
+        let l = match c.lattice {
+            RiemannLattice::Cubic => "cubic",
+            RiemannLattice::ClosePacked => "close-packed",
+            RiemannLattice::Glass => "glass (relaxed)",
+        };
+        let d = if c.perturbation > 0.0 {
+            format!(", displaced by {} of a spacing", c.perturbation)
+        } else {
+            String::new()
+        };
+        format!(
+            "{l} lattices{d}, periodic cross-section {} right-state spacings wide (1.25 times \
+             that for M6)",
+            c.width_cells
+        )
+    };
+    let ends = if c.boundary_supports > 0.0 {
+        format!(
+            "held end layers {} kernel supports thick",
+            c.boundary_supports
+        )
+    } else {
+        "open x-ends".to_owned()
+    };
+    let alpha_u = c
+        .alpha_u
+        .map_or("the scene default conductivity".to_owned(), |a| {
+            format!("conductivity alpha_u = {a}")
+        });
+    format!(
+        "Set-up: x in [{}, {}], interface at {}, t = {}, L1 over x in [{}, {}]; {lattice}; \
+         {ends}; {alpha_u}; time step with the acceleration criterion {}.",
+        c.lo, c.hi, c.interface, c.t_end, c.window.0, c.window.1, c.accel
+    )
+}
+
 /// A 3D wall shock: cold streams at W = 10 collide at x = 0 (Rosswog 2010, J. Comput. Phys.
 /// 229, 8591, sect. 4); L1 of n/n2 over |x| < 0.4 against the exact jump conditions.
 fn wall_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
@@ -275,9 +321,15 @@ fn wall_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
         reconstruction: ReconstructionKind::None,
         boundary_supports: 0.0,
     };
+    let setup = format!(
+        "Set-up: cold streams (n = 1, P = 1e-6) at v = +{v:.6} (left) and -{v:.6} (right) meet at x = 0 in x in [-1, 1], \
+         t = 0.5, cubic lattices, open ends; L1 over |x| < 0.4 against the exact jump \
+         conditions (n2 the shocked density)."
+    );
     Problem {
         key: "wall_3d",
         title: "Wall shock, 3D, W = 10",
+        setup,
         measures: ["L1(n)/n2", "L1(v)", "-"],
         level_name: "particles along x per side",
         configs,
@@ -326,6 +378,10 @@ fn orbit_problem(configs: Vec<Config>, levels: Vec<f64>) -> Result<Problem, Stri
     Ok(Problem {
         key: "kerr_orbit",
         title: "Eccentric Kerr orbit (dust, a = 0.9)",
+        setup: "Set-up: one dust particle, apoastron 10 M, angular velocity 0.9 of the \
+                circular one there, prograde, 10 radial periods at a fixed step; error: the \
+                relative error of the periastron advance per radial period."
+            .to_owned(),
         measures: ["advance error", "-", "-"],
         level_name: "steps per radial period",
         configs,
@@ -437,6 +493,7 @@ fn problems(quick: bool) -> Result<Vec<Problem>, String> {
                 CONSTANT_ALPHA,
                 VAN_LEER,
                 VAN_LEER_MATRIX,
+                VAN_LEER_M6,
             ],
             vec![12.0, 18.0, 27.0, 40.0],
         ),
@@ -769,11 +826,15 @@ fn write_report(
          that its wall time, CPU time (user + system) and peak resident memory are its own; \
          errors are measured against exact solutions exactly as in `docs/validation.md` \
          (volume-weighted L1 over the stated window). The baseline configuration is the \
-         validation suite's (M4, eta 1.2, SSP-RK3, Courant 0.3, viscosity and conductivity \
-         with the Morris & Monaghan switch); each other configuration changes one choice. \
-         Kernels use their usual eta (M6 1.0; Wendland C2 1.3, C4 1.5, C6 1.7). Orders are \
-         least-squares slopes of ln(error) against ln(resolution) over all levels. Wall times \
-         on a shared 2-core machine scatter by 10-20% between repeats.\n"
+         1D validation problems' (M4, eta 1.2, SSP-RK3, Courant 0.3, viscosity and \
+         conductivity with the Morris & Monaghan switch, on raw particle differences); each \
+         other configuration changes one choice. Each problem states its fixed set-up (the \
+         3D tube is the validation suite's: glass lattices, held ends, alpha_u = 0.1; the \
+         suite's own 3D configuration there is \"van Leer, M6\", at coarser levels than the \
+         suite's). Kernels use their usual eta (M6 1.0; Wendland C2 1.3, C4 1.5, C6 1.7). \
+         Orders are least-squares slopes of ln(error) against ln(resolution) over all levels. \
+         Wall times on a shared 2-core machine scatter by 10-20% between repeats; CPU time \
+         is the steadier cost.\n"
     );
     for p in problems {
         let recs: Vec<&Record> = records.iter().filter(|r| r.problem == p.key).collect();
@@ -789,6 +850,7 @@ fn write_report(
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+        let _ = writeln!(md, "{}\n", p.setup);
         let _ = writeln!(
             md,
             "| configuration | level | particles | steps | {} | {} | {} | wall (s) | CPU (s) | peak RSS (MiB) | particle-steps/s | threads |",
@@ -908,6 +970,22 @@ fn write_report(
             );
         }
         let _ = writeln!(md, "\n{}\n", recommendation(p, &ok, &front));
+        let rk3 = [RK3.label, BASE.label]
+            .into_iter()
+            .find(|l| p.configs.iter().any(|c| c.label == *l));
+        for (a, b, what) in [
+            (rk3, Some(LEAPFROG.label), "SSP-RK3 against the leapfrog"),
+            (
+                Some(LEAPFROG.label),
+                Some(LEAPFROG_BINS.label),
+                "Global against individual time steps (leapfrog)",
+            ),
+        ] {
+            let (Some(a), Some(b)) = (a, b) else { continue };
+            if let Some(text) = equal_error_cpu(p, &recs, a, b) {
+                let _ = writeln!(md, "{what}, at equal {}:\n\n{text}", p.measures[0]);
+            }
+        }
         let file = format!("{}_cost.png", p.key);
         figure(
             &plots.join(&file),
@@ -979,6 +1057,74 @@ fn write_report(
         let _ = writeln!(md);
     }
     Ok(md)
+}
+
+/// CPU time each of two configurations needs for the same error: for every level of `a`, the
+/// CPU time at which `b` reaches `a`'s error, interpolated linearly in ln(CPU) against
+/// ln(error) between the two of `b`'s runs whose errors bracket it. `None` when either
+/// configuration is not in the problem or has fewer than two runs.
+fn equal_error_cpu(p: &Problem, recs: &[&Record], a: &str, b: &str) -> Option<String> {
+    let pts = |label: &str| -> Vec<(f64, f64, f64)> {
+        recs.iter()
+            .filter(|r| r.config == label)
+            .filter_map(|r| {
+                r.errors
+                    .as_ref()
+                    .ok()
+                    .map(|e| (r.level, e.main, r.usage.cpu))
+            })
+            .filter(|q| q.1.is_finite() && q.1 > 0.0 && q.2 > 0.0)
+            .collect()
+    };
+    let (pa, pb) = (pts(a), pts(b));
+    if pa.len() < 2 || pb.len() < 2 {
+        return None;
+    }
+    let mut out = String::new();
+    let mut ratios = Vec::new();
+    for &(level, err, cpu) in &pa {
+        let at = pb.windows(2).find_map(|w| {
+            let (lo, hi) = (w[0].1.min(w[1].1), w[0].1.max(w[1].1));
+            (err >= lo && err <= hi && w[0].1 != w[1].1).then(|| {
+                let s = (err.ln() - w[0].1.ln()) / (w[1].1.ln() - w[0].1.ln());
+                (w[0].2.ln() + s * (w[1].2.ln() - w[0].2.ln())).exp()
+            })
+        });
+        match at {
+            Some(cb) => {
+                ratios.push(cb / cpu);
+                let _ = writeln!(
+                    out,
+                    "- {a} at level {level}: {} = {} in {cpu:.2} CPU s; {b} reaches it in \
+                     {cb:.2} CPU s ({:.2} times)",
+                    p.measures[0],
+                    fmt_e(err),
+                    cb / cpu
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    out,
+                    "- {a} at level {level}: {} = {} in {cpu:.2} CPU s; outside the range of \
+                     {b}'s errors",
+                    p.measures[0],
+                    fmt_e(err)
+                );
+            }
+        }
+    }
+    if !ratios.is_empty() {
+        let g = (ratios.iter().map(|r| r.ln()).sum::<f64>() / ratios.len() as f64).exp();
+        let _ = writeln!(
+            out,
+            "\nGeometric mean of the CPU ratio ({b} / {a}): {g:.2}: {} gives the lower \
+             error per CPU second here.\n",
+            if g < 1.0 { b } else { a }
+        );
+    } else {
+        out.push('\n');
+    }
+    Some(out)
 }
 
 /// A recommendation drawn from the front: the configuration that gives the lowest error, the
