@@ -306,6 +306,11 @@ fn bad_input_gets_a_clear_error_and_no_output() {
             "integrator.courant = -0.3",
         ],
     );
+    rejects(
+        "unstable_courant",
+        &(good.clone() + "[integrator]\ncourant = 2.5\n"),
+        &["integrator.courant = 2.5", "at most 1"],
+    );
     let horizon = r#"
 name = "plunge"
 dimension = 3

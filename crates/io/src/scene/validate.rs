@@ -558,6 +558,16 @@ impl Scene {
         }
         let it = &self.integrator;
         note(&mut errs, pos("integrator.courant", it.courant));
+        // dt = courant h / c_signal: above 1 a step carries a signal further than a smoothing
+        // length, and the explicit schemes here are unstable (SSP-RK3's SSP coefficient is 1).
+        if it.courant > 1.0 {
+            errs.push(bad(
+                "integrator.courant",
+                it.courant.to_string(),
+                "must be at most 1 (a larger step outruns the signal across a smoothing length: \
+                 unstable)",
+            ));
+        }
         note(&mut errs, pos("integrator.max_dt", it.max_dt));
         if !(it.accel.is_finite() && it.accel >= 0.0) {
             errs.push(bad(
