@@ -118,23 +118,11 @@ impl LaneEmden {
         // The zero inside the last step, on the cubic Hermite interpolant of (theta, theta').
         let (a, b) = (theta[k - 1], theta[k]);
         let x0 = (k - 1) as f64 * step;
-        let hermite = |t: f64| -> (f64, f64) {
-            let (t2, t3) = (t * t, t * t * t);
-            let p = (2.0 * t3 - 3.0 * t2 + 1.0) * a.0
-                + (t3 - 2.0 * t2 + t) * step * a.1
-                + (-2.0 * t3 + 3.0 * t2) * b.0
-                + (t3 - t2) * step * b.1;
-            let dp = ((6.0 * t2 - 6.0 * t) * a.0
-                + (3.0 * t2 - 4.0 * t + 1.0) * step * a.1
-                + (-6.0 * t2 + 6.0 * t) * b.0
-                + (3.0 * t2 - 2.0 * t) * step * b.1)
-                / step;
-            (p, dp)
-        };
+        let at = |t: f64| hermite(a, b, step, t);
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
         for _ in 0..80 {
             let mid = 0.5 * (lo + hi);
-            if hermite(mid).0 > 0.0 {
+            if at(mid).0 > 0.0 {
                 lo = mid;
             } else {
                 hi = mid;
@@ -146,7 +134,7 @@ impl LaneEmden {
             step,
             theta,
             xi1: x0 + t1 * step,
-            dtheta1: hermite(t1).1,
+            dtheta1: at(t1).1,
         })
     }
 
@@ -179,18 +167,7 @@ impl LaneEmden {
         let xi = xi.max(0.0);
         let k = ((xi / self.step) as usize).min(self.theta.len() - 2);
         let t = xi / self.step - k as f64;
-        let (a, b) = (self.theta[k], self.theta[k + 1]);
-        let h = self.step;
-        let (t2, t3) = (t * t, t * t * t);
-        let p = (2.0 * t3 - 3.0 * t2 + 1.0) * a.0
-            + (t3 - 2.0 * t2 + t) * h * a.1
-            + (-2.0 * t3 + 3.0 * t2) * b.0
-            + (t3 - t2) * h * b.1;
-        let dp = ((6.0 * t2 - 6.0 * t) * a.0
-            + (3.0 * t2 - 4.0 * t + 1.0) * h * a.1
-            + (-6.0 * t2 + 6.0 * t) * b.0
-            + (3.0 * t2 - 2.0 * t) * h * b.1)
-            / h;
+        let (p, dp) = hermite(self.theta[k], self.theta[k + 1], self.step, t);
         (p.max(0.0), dp)
     }
 
@@ -202,6 +179,22 @@ impl LaneEmden {
         }
         -xi * xi * self.theta(xi).1
     }
+}
+
+/// The cubic Hermite interpolant through (theta, theta') at both ends of a step of length
+/// `step`, and its derivative, at the fraction `t` of the step.
+fn hermite(a: (f64, f64), b: (f64, f64), step: f64, t: f64) -> (f64, f64) {
+    let (t2, t3) = (t * t, t * t * t);
+    let p = (2.0 * t3 - 3.0 * t2 + 1.0) * a.0
+        + (t3 - 2.0 * t2 + t) * step * a.1
+        + (-2.0 * t3 + 3.0 * t2) * b.0
+        + (t3 - t2) * step * b.1;
+    let dp = ((6.0 * t2 - 6.0 * t) * a.0
+        + (3.0 * t2 - 4.0 * t + 1.0) * step * a.1
+        + (-6.0 * t2 + 6.0 * t) * b.0
+        + (3.0 * t2 - 2.0 * t) * step * b.1)
+        / step;
+    (p, dp)
 }
 
 /// A Newtonian polytrope of given index, mass and radius: P = K rho^(1 + 1/n).

@@ -42,6 +42,7 @@ pub mod eos;
 mod params;
 pub mod passes;
 pub mod reconstruct;
+mod self_gravity;
 mod state;
 mod system;
 
@@ -51,6 +52,7 @@ pub use params::{
     Dissipation, DissipationModel, DissipationParams, ForceGradient, FullDissipation,
     GradientEstimate, Ideal, Limiter, Reconstruction, SphParams,
 };
+pub use self_gravity::SelfGravity;
 pub use state::{Derived, State};
 pub use system::{BlockSystem, LANES, PairLoop, PairTerms, Sph, Sym3, char_speeds, permute};
 
@@ -118,4 +120,7 @@ pub enum SphError {
     /// The neighbour search failed.
     #[error(transparent)]
     Neighbors(#[from] NeighborError),
+    /// The self-gravity tree refused its input (a non-finite position, names the particle).
+    #[error("self-gravity: {0}")]
+    Gravity(#[from] grsph_gravity::GravityError),
 }

@@ -1085,7 +1085,7 @@ fn equal_error_cpu(p: &Problem, recs: &[&Record], a: &str, b: &str) -> Option<St
     for &(level, err, cpu) in &pa {
         let at = pb.windows(2).find_map(|w| {
             let (lo, hi) = (w[0].1.min(w[1].1), w[0].1.max(w[1].1));
-            (err >= lo && err <= hi && w[0].1 != w[1].1).then(|| {
+            (err >= lo && err <= hi && hi > lo).then(|| {
                 let s = (err.ln() - w[0].1.ln()) / (w[1].1.ln() - w[0].1.ln());
                 (w[0].2.ln() + s * (w[1].2.ln() - w[0].2.ln())).exp()
             })

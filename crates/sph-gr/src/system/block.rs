@@ -32,6 +32,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         out: &mut State,
     ) -> Result<(), SphError> {
         let n = self.len();
+        if self.gravity.is_some() {
+            return Err(SphError::Param {
+                name: "self_gravity",
+                value: 1.0,
+                requirement: "individual time steps do not support self-gravity yet",
+            });
+        }
         if active.len() != n || state.len() != n {
             return Err(SphError::SizeMismatch {
                 state: state.len().min(active.len()),

@@ -18,6 +18,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     ) -> Result<usize, SphError> {
         let n = self.len();
         assert_eq!(keep.len(), n, "keep must have one entry per particle");
+        // The last potential belongs to the old particle set (the next evaluation makes a new
+        // one).
+        if let Some(g) = self.gravity.as_deref_mut() {
+            g.potential.clear();
+        }
         assert!(
             add_nu.len() == add.len() && add_h.len() == add.len(),
             "add, add_nu and add_h must have the same length"
@@ -157,6 +162,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
         if !self.held.is_empty() {
             permute(perm, &mut self.held);
+        }
+        if let Some(g) = self.gravity.as_deref_mut() {
+            if g.potential.len() == n {
+                permute_with(perm, &mut g.potential, tmp);
+            } else {
+                g.potential.clear();
+            }
         }
         self.density_times.clear();
         self.points = pts;

@@ -81,6 +81,8 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     order: Work<(u64, u32)>,
     perm: Work<u32>,
     permute_tmp: Work<f64>,
+    /// Newtonian self-gravity of the fluid (`Sph::set_self_gravity`), off when `None`.
+    pub(crate) gravity: Option<Box<crate::self_gravity::SelfGravity>>,
     _dissipation: PhantomData<Dm>,
 }
 
@@ -168,6 +170,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             order: Work::default(),
             perm: Work::default(),
             permute_tmp: Work::default(),
+            gravity: None,
             _dissipation: PhantomData,
         })
     }
@@ -242,7 +245,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     ///    sources, which it *writes* into `out` (overwriting it);
     /// 3. the slopes of the reconstructed dissipation, when that is on (`reconstruct.rs`), and
     ///    the matrices of the matrix-corrected gradients, when those are on (`corrected.rs`);
-    /// 4. [`Sph::pair_forces`] (`system/forces.rs`), which *adds* the pair terms to `out`;
+    /// 4. [`Sph::pair_forces`] (`system/forces.rs`), which *adds* the pair terms to `out`,
+    ///    and the self-gravity force when it is on (`self_gravity.rs`), which adds its own;
     /// 5. [`Sph::finish_rates`]: dx/dt and the viscosity switch's d alpha/dt.
     ///
     /// A caller composing the passes itself must keep the order: run in another, they give
@@ -261,6 +265,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
         self.force_matrices();
         self.pair_forces(state, out);
+        self.self_gravity_forces(state, out)?;
         self.finish_rates(state, out);
         self.record_h_rates(t);
         Ok(())
