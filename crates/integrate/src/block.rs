@@ -39,16 +39,16 @@ use crate::{DriftRhs, LeapfrogParams, SplitState, StepError, Workspace, fixed_po
 pub trait ParticleState: SplitState {
     /// Number of particles.
     fn particles(&self) -> usize;
-    /// Particle a's momenta += w[a] times rate's momenta of a, for every a with w[a] != 0
-    /// (positions unchanged; a particle with w[a] = 0 is left exactly as it is).
+    /// Particle a's momenta += `w[a]` times rate's momenta of a, for every a with `w[a]` != 0
+    /// (positions unchanged; a particle with `w[a]` = 0 is left exactly as it is).
     fn kick_each(&mut self, w: &[f64], rate: &Self);
-    /// Copies every field of the particles with mask[a] from `src`.
+    /// Copies every field of the particles with `mask[a]` from `src`.
     fn copy_where(&mut self, mask: &[bool], src: &Self);
-    /// Particle a's positions += w[a] times rate's positions of a, for every a with w[a] != 0.
+    /// Particle a's positions += `w[a]` times rate's positions of a, for every a with `w[a]` != 0.
     fn drift_each(&mut self, w: &[f64], rate: &Self);
-    /// Copies the positions of the particles with mask[a] from `src`.
+    /// Copies the positions of the particles with `mask[a]` from `src`.
     fn copy_positions_where(&mut self, mask: &[bool], src: &Self);
-    /// For the particles with mask[a]: positions = base + w1[a] r1 + w2[a] r2 (each the
+    /// For the particles with `mask[a]`: positions = base + `w1[a]` r1 + `w2[a]` r2 (each the
     /// positions of particle a; the rates' positions are velocities).
     #[allow(clippy::too_many_arguments)]
     fn set_positions_each(
@@ -60,14 +60,14 @@ pub trait ParticleState: SplitState {
         w2: &[f64],
         r2: &Self,
     );
-    /// Largest absolute difference of the positions of the particles with mask[a].
+    /// Largest absolute difference of the positions of the particles with `mask[a]`.
     fn position_diff_where(&self, mask: &[bool], other: &Self) -> f64;
 }
 
 /// A right-hand side that can evaluate the rates of some particles only, for
 /// [`block_leapfrog`].
 pub trait BlockRhs<S: ParticleState>: DriftRhs<S> {
-    /// Writes into `dydt` the rates of the particles with active[a] at (t, y) (every row of
+    /// Writes into `dydt` the rates of the particles with `active[a]` at (t, y) (every row of
     /// `dydt` may be overwritten; only the active rows are used). `y` holds every particle's
     /// positions at t and momenta predicted to t.
     fn eval_active(
@@ -77,7 +77,7 @@ pub trait BlockRhs<S: ParticleState>: DriftRhs<S> {
         active: &[bool],
         dydt: &mut S,
     ) -> Result<(), Self::Error>;
-    /// The position rates (velocities) of the particles with mask[a] at (t, y), into their
+    /// The position rates (velocities) of the particles with `mask[a]` at (t, y), into their
     /// rows of `dydt`'s positions (as [`DriftRhs::drift_rates`] for these particles alone).
     fn drift_rates_where(
         &mut self,
@@ -86,8 +86,8 @@ pub trait BlockRhs<S: ParticleState>: DriftRhs<S> {
         mask: &[bool],
         dydt: &mut S,
     ) -> Result<(), Self::Error>;
-    /// The step each particle with mask[a] allows, from its `rates` and what the last
-    /// evaluation derived, into dt[a] (others untouched).
+    /// The step each particle with `mask[a]` allows, from its `rates` and what the last
+    /// evaluation derived, into `dt[a]` (others untouched).
     fn particle_steps(&self, rates: &S, mask: &[bool], dt: &mut [f64]);
     /// Calls `f(b)` for every neighbour b of particle a (the particles whose forces on a, or
     /// a's on them, the last evaluation included; a itself may be among them).

@@ -1,29 +1,29 @@
 //! Newtonian self-gravity of the fluid, as a force on top of the background spacetime
-//! (`effects.self_gravity`; the groundwork of the tidal-disruption scenes).
+//! ([`Sph::set_self_gravity`]; no scene key switches it on yet: it is the groundwork of the
+//! tidal-disruption scenes).
 //!
-//! The fluid's own potential Phi (`grsph_gravity`: softened by the scene's kernel, a Barnes-Hut
-//! tree or, at opening angle 0, direct summation; the baryon number nu is the mass, G = 1) adds
-//! to the momentum and energy equations (30) and (39)
+//! The fluid's own potential Phi (`grsph_gravity`: softened by the system's kernel, a
+//! Barnes-Hut tree or, at opening angle 0, direct summation; the baryon number nu is the mass,
+//! G = 1) adds to the momentum and energy equations (30) and (39)
 //!
 //!   dS_i/dt += g_i = -d_i Phi,   de/dt += v^i g_i,
 //!
 //! with v^i = dx^i/dt. The second is the work of the first: at fixed computing-frame density N
-//! (fixed positions) and fixed specific entropy, de/dS_i = dx^i/dt (e is the Hamiltonian of the
-//! canonical momenta; on Minkowski e = h W - P / N, S = h W v, and the identity follows with
-//! dh = dP / n along an adiabat), so con2prim recovers the same entropy: the force does no heating. With pairwise
-//! antisymmetric forces (direct summation) sum nu S_i keeps its conservation on Minkowski, and
-//! sum nu e + (1/2) sum nu Phi (Phi without a particle's own term) is conserved.
+//! (fixed positions) and fixed specific entropy, de/dS_i = dx^i/dt (e is the Hamiltonian of
+//! the canonical momenta; on Minkowski e = h W - P / N and S = h W v, and the identity follows
+//! with dh = dP / n along an adiabat), so con2prim recovers the same entropy: the force does no
+//! heating. With pairwise antisymmetric forces (direct summation) sum nu S_i stays conserved on
+//! Minkowski, and sum nu e + (1/2) sum nu Phi (Phi without a particle's own term) is conserved.
 //!
-//! The approximation: gravity as a Newtonian force in coordinate space, valid where the
-//! self-gravitating matter is itself Newtonian (G M_self / (R c^2) << 1: a star's
-//! 1e-6 to 1e-4), moves slowly relative to its own centre of mass (internal v << c), and where
-//! the background's tidal field varies little across the matter, so that the coordinate
-//! separations are close to proper ones (far from the hole: the error grows like M_hole /
-//! r against 1 near pericentre, where the metric's own tidal field dominates in any case).
-//! It breaks down for compact self-gravitating objects and for debris moving relativistically
-//! relative to itself. The softening lengths are the SPH smoothing lengths, with the grad-h
-//! (zeta) term of adaptive softening (Price & Monaghan 2007), so that the energy is conserved
-//! while h follows the density.
+//! The approximation: Newtonian gravity between coordinate positions, on top of the metric.
+//! It holds where the self-gravitating matter is itself Newtonian (G M_self / (R c^2) << 1: a
+//! star's 1e-6 to 1e-4), its internal motions are slow (v << c relative to its centre of mass),
+//! and the metric is close to flat across it, so that coordinate separations are close to
+//! proper ones (the relative error of the self-force is of the order of the metric's deviation
+//! from flat, M_hole / r: a few per cent at 50 M). It breaks down for compact self-gravitating
+//! objects and for debris moving relativistically relative to itself. The softening lengths
+//! are the SPH smoothing lengths, with the grad-h (zeta) term of adaptive softening (Price &
+//! Monaghan 2007), so that the energy is conserved while h follows the density.
 
 use crate::SphError;
 use crate::eos::Eos;

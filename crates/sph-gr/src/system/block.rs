@@ -6,7 +6,7 @@ use super::*;
 use grsph_integrate::TimestepControl;
 
 impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, K, E, Dm, D> {
-    /// The rates of the particles with active[a] at time `t`, written into their rows of `out`
+    /// The rates of the particles with `active[a]` at time `t`, written into their rows of `out`
     /// (the other rows are overwritten with values not to be used). `state` holds every
     /// particle's position at t and its momenta predicted to t.
     ///

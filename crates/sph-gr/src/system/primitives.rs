@@ -205,7 +205,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.drift_rates_masked(t, state, None, out)
     }
 
-    /// As [`Sph::drift_rates`] for the particles with mask[a] alone (the other rows of `out.x`
+    /// As [`Sph::drift_rates`] for the particles with `mask[a]` alone (the other rows of `out.x`
     /// are not touched).
     pub fn drift_rates_where(
         &mut self,
