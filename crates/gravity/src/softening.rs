@@ -1,7 +1,8 @@
 //! Gravitational softening by an SPH kernel: the potential of a mass spread out as the kernel.
 //!
 //! A particle of mass m and smoothing length h is taken to be the mass distribution
-//! rho(r) = m W(r, h) in 3D (Price & Monaghan 2007, MNRAS 374, 1347, section 2). Its potential is
+//! rho(r) = m W(r, h) in 3D (the idea of Price & Monaghan 2007, MNRAS 374, 1347; the formulas below
+//! are derived here from Gauss's law for the spherical kernel). Its potential is
 //! phi(r) = -G m s(r, h), with the softened inverse distance
 //!
 //!   s(r, h) = psi(q) / h,  psi(q) = m(q) / q + chi(q),  q = r / h,
@@ -11,7 +12,7 @@
 //! where W = sigma f(q) / h^3 and R is the kernel's support. Beyond the support m = 1, chi = 0 and
 //! s = 1 / r exactly. The field is -G m s3(r, h) r_vec with s3 = m(q) / r^3, and
 //! ds/dh = -chi(q) / h^2, the derivative the grad-h term of adaptive softening needs (Price &
-//! Monaghan 2007, eq. 24, where phi_ab is -s).
+//! Monaghan 2007, whose phi_ab is -s; their equation numbers were not checked here).
 //!
 //! The three functions are tabulated once per kernel: m(q) / q^3 and chi(q) at 512 R + 1 points
 //! in q, integrated exactly (Gauss-Legendre, 8 points, on sub-intervals between multiples of 1/2,
@@ -226,7 +227,8 @@ mod tests {
 
     #[test]
     fn m4_against_its_closed_form() {
-        // The M4 softened potential in closed form (Price & Monaghan 2007, appendix A), for
+        // The M4 softened potential in closed form (as tabulated for the cubic spline by Price &
+        // Monaghan 2007; integrated independently of the table here), for
         // 0 <= q < 1: psi = 2/3 q^2 - 3/10 q^4 + 1/10 q^5 - 7/5 negated, i.e. -phi h.
         let s = Softening::new(&CubicSpline);
         for q in [0.0f64, 0.25, 0.5, 0.9] {

@@ -149,7 +149,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             g.interactions = (stats.multipole, stats.direct);
             f
         };
-        // The grad-h term of adaptive softening (Price & Monaghan 2007, eqs. 24-26, derived
+        // The grad-h term of adaptive softening (the term of Price & Monaghan 2007, derived
         // here for the potential energy without self-terms, with N for rho and eq. 18's
         // Omega): zeta_a = (dh_a/dN_a) sum_b nu_b dPhi_ab/dh_a = -(h_a / (3 N_a)) sum_b nu_b
         // chi(q_ab) / h_a^2, and g_a += -(1/2) sum_b nu_b (zeta_a / Omega_a grad_a W_ab(h_a)
