@@ -23,7 +23,8 @@ pub mod render;
 pub mod run;
 pub mod scenes;
 mod setup;
-pub use setup::{Exact, ExactState, Region, exact_solution};
+pub mod tde;
+pub use setup::{Exact, ExactState, Region, exact_solution, star};
 
 /// The passes a run executes, resolved once from the scene (and recorded in every snapshot).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -48,6 +49,8 @@ pub struct ActivePasses {
     pub reconstruction: bool,
     /// Matrix-corrected gradients in the pair forces: the matrix pass and the corrected pairs.
     pub matrix_forces: bool,
+    /// The fluid's Newtonian self-gravity (tree walk and softening's grad-h term).
+    pub self_gravity: bool,
 }
 
 impl core::fmt::Display for ActivePasses {
@@ -63,6 +66,7 @@ impl core::fmt::Display for ActivePasses {
             (self.grad_h, "grad_h"),
             (self.reconstruction, "reconstruction"),
             (self.matrix_forces, "matrix_forces"),
+            (self.self_gravity, "self_gravity"),
         ];
         let on: Vec<&str> = names.iter().filter(|(b, _)| *b).map(|(_, n)| *n).collect();
         if on.is_empty() {

@@ -135,9 +135,9 @@ pub fn estimate(scene: &Scene) -> Estimate {
             (0..d).map(|k| extent(k) / spacing).product(),
             "particles.spacing",
         ),
-        ParticlesSpec::Michel { count, .. } | ParticlesSpec::GeodesicInflow { count, .. } => {
-            (*count as f64, "particles.count")
-        }
+        ParticlesSpec::Michel { count, .. }
+        | ParticlesSpec::GeodesicInflow { count, .. }
+        | ParticlesSpec::Star { count, .. } => (*count as f64, "particles.count"),
         ParticlesSpec::Geodesics { list, orbits } => {
             ((list.len() + orbits.len()) as f64, "particles.list")
         }

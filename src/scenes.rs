@@ -27,6 +27,8 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "eccentric_orbit_kerr",
         include_str!("../scenes/eccentric_orbit_kerr.toml"),
     ),
+    ("star", include_str!("../scenes/star.toml")),
+    ("tde", include_str!("../scenes/tde.toml")),
 ];
 
 /// The text of a built-in scene.

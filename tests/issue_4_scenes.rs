@@ -311,6 +311,26 @@ fn bad_input_gets_a_clear_error_and_no_output() {
         &(good.clone() + "[integrator]\ncourant = 2.5\n"),
         &["integrator.courant = 2.5", "at most 1"],
     );
+    // Self-gravity is 3D only; an opening angle without it would be silently unused.
+    rejects(
+        "self_gravity_1d",
+        &tube(
+            "[spacetime]\nkind = \"minkowski\"",
+            "[effects]\nself_gravity = true",
+        ),
+        &["effects.self_gravity = true", "dimension = 3"],
+    );
+    rejects(
+        "opening_angle_alone",
+        &tube(
+            "[spacetime]\nkind = \"minkowski\"",
+            "[effects]\nopening_angle = 0.3",
+        ),
+        &[
+            "effects.opening_angle = 0.3",
+            "without effects.self_gravity",
+        ],
+    );
     let horizon = r#"
 name = "plunge"
 dimension = 3

@@ -25,6 +25,7 @@ mod issue_15_render;
 mod issue_15_runs;
 mod issue_15_yt;
 mod issue_16_self_gravity;
+mod issue_16_stars;
 mod issue_3_marti_mueller_1;
 mod issue_3_wall_shock;
 mod issue_4_scenes;

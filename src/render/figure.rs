@@ -399,3 +399,112 @@ where
     }
     Ok(())
 }
+
+/// Draws a tidal disruption's debris energy distribution (left: dM/dE against E / Delta E) and
+/// fallback rate (right: dM/dt against the time since pericentre, log-log, with a t^(-5/3)
+/// line through the latest point) into `path`. `spectrum` holds (E / Delta E, dM/dE in
+/// M_sun per Delta E) and `curve` (days, M_sun / yr).
+pub(crate) fn fallback(
+    spectrum: &[(f64, f64)],
+    curve: &[(f64, f64)],
+    title: &str,
+    path: &Path,
+) -> Result<(), RenderError> {
+    init_fonts();
+    draw_png(path, (1400u32, 640u32), |root| {
+        draw_fallback(root, spectrum, curve, title)
+    })
+}
+
+fn draw_fallback<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    spectrum: &[(f64, f64)],
+    curve: &[(f64, f64)],
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    title_lines(
+        root,
+        &format!(
+            "{title}\nleft: the debris's specific orbital energy; right: the fallback rate it implies (Kepler's third law), grey: t^(-5/3)"
+        ),
+    )?;
+    let (_, body) = root.split_vertically(60);
+    let (left, right) = body.split_horizontally(700);
+    let (x0, x1) = finite_range(&spectrum.iter().map(|p| p.0).collect::<Vec<_>>());
+    let (_, y1) = finite_range(&spectrum.iter().map(|p| p.1).collect::<Vec<_>>());
+    if !(x1 > x0 && y1 > 0.0) {
+        return Err("no debris energies to plot".into());
+    }
+    let mut chart = ChartBuilder::on(&left)
+        .margin(14)
+        .x_label_area_size(44)
+        .y_label_area_size(90)
+        .build_cartesian_2d(x0..x1, 0.0..1.08 * y1)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("E / Delta E  (Delta E = G M_BH R_* / r_t^2)")
+        .y_desc("dM/dE  (M_sun per Delta E)")
+        .x_label_formatter(&|v| tick(*v, x1 - x0))
+        .y_label_formatter(&|v| tick(*v, y1))
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(LineSeries::new(
+            spectrum.iter().copied(),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(|e| e.to_string())?;
+    let pts: Vec<(f64, f64)> = curve
+        .iter()
+        .copied()
+        .filter(|p| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite())
+        .collect();
+    if pts.len() < 2 {
+        return Ok(());
+    }
+    let (t0, t1) = finite_range(&pts.iter().map(|p| p.0).collect::<Vec<_>>());
+    let (r0, r1) = finite_range(&pts.iter().map(|p| p.1).collect::<Vec<_>>());
+    let mut chart = ChartBuilder::on(&right)
+        .margin(14)
+        .x_label_area_size(44)
+        .y_label_area_size(90)
+        .build_cartesian_2d(
+            (0.8 * t0..1.25 * t1).log_scale(),
+            (0.5 * r0..2.0 * r1).log_scale(),
+        )
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("time since pericentre (days)")
+        .y_desc("dM/dt  (M_sun / yr)")
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let last = pts[pts.len() - 1];
+    let reference: Vec<(f64, f64)> = (0..=50)
+        .map(|i| {
+            let t = t0 * (t1 / t0).powf(f64::from(i) / 50.0);
+            (t, last.1 * (t / last.0).powf(-5.0 / 3.0))
+        })
+        .filter(|p| p.1 >= 0.5 * r0 && p.1 <= 2.0 * r1)
+        .collect();
+    chart
+        .draw_series(LineSeries::new(
+            reference,
+            RGBColor(140, 140, 140).stroke_width(1),
+        ))
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(LineSeries::new(pts.iter().copied(), RED.stroke_width(2)))
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(pts.iter().map(|&p| Circle::new(p, 3, RED.filled())))
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}

@@ -12,7 +12,7 @@
 //! The image axes follow yt's convention: looking along z the horizontal axis is x and the
 //! vertical y; along x they are (y, z); along y, (z, x).
 
-mod figure;
+pub(crate) mod figure;
 pub use figure::init_fonts;
 pub(crate) mod map;
 

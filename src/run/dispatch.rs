@@ -94,6 +94,7 @@ pub(super) fn fluid_passes<M: Metric, Dm: DissipationModel>(scene: &Scene) -> Ac
         reconstruction: (Dm::VISCOSITY || Dm::CONDUCTIVITY)
             && scene.effects.reconstruction != ReconstructionKind::None,
         matrix_forces: scene.effects.force_gradient == GradientKind::Matrix,
+        self_gravity: scene.effects.self_gravity,
     }
 }
 

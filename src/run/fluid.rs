@@ -158,6 +158,54 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
                 Some(seeds),
             )
         }
+        ParticlesSpec::Star { .. } => {
+            let spec = crate::setup::star::StarSpec::of(scene)
+                .unwrap_or_else(|| unreachable!("matched: a star"))?;
+            eprintln!("grsph: {}", spec.describe());
+            let theta = scene
+                .effects
+                .opening_angle
+                .unwrap_or(grsph_io::scene::DEFAULT_OPENING_ANGLE);
+            let relaxed =
+                crate::setup::star::build(&spec, kernel, params.eta, theta, opts.progress)?;
+            let r = &relaxed.relaxation;
+            eprintln!(
+                "grsph: star: {} particles, relaxed for {} dynamical times in {} steps: central \
+                 density {:.4} -> {:.4} of Lane-Emden's, r_90 {:.4} -> {:.4}, rms deviation \
+                 inside 0.8 R {:.2e} -> {:.2e} of rho_c, residual speed {:.1e} sqrt(GM/R)",
+                relaxed.x.len(),
+                spec.relax,
+                r.steps,
+                r.before.central,
+                r.after.central,
+                r.before.r90,
+                r.after.r90,
+                r.before.rms,
+                r.after.rms,
+                r.speed
+            );
+            let hole = match scene.spacetime {
+                SpacetimeSpec::KerrSchild { mass, spin } => Some((mass, spin)),
+                _ => None,
+            };
+            let t0 = scene.start_time();
+            let (seeds, placement) = crate::setup::star::place(&spec, &relaxed, &metric, hole, t0)?;
+            if let Some(p) = placement {
+                eprintln!(
+                    "grsph: star orbit: tidal radius {:.4} M, pericentre {:.4} M reached at t = \
+                     {:.2} (the centre of mass's geodesic), start at {:?} with u_i = {:?} \
+                     (u_t = -1, u_phi = {:.6})",
+                    p.tidal_radius,
+                    p.pericentre,
+                    t0 + p.time_to_pericentre,
+                    p.x,
+                    p.u_dn,
+                    p.angular_momentum
+                );
+            }
+            let spacing = (relaxed.nu / spec.star.central_density()).cbrt();
+            (Start::from_seeds(t0, &seeds), Some(spacing), Some(seeds))
+        }
         _ => {
             let t0 = scene.start_time();
             // Seeds carry the rest-frame density n; their baryon numbers follow from the
@@ -180,6 +228,15 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
             .map_err(|e| RunError::Setup(e.to_string()))?;
     sys.set_held(start.held.clone())
         .map_err(|e| RunError::Setup(e.to_string()))?;
+    let e = &scene.effects;
+    sys.set_self_gravity(e.self_gravity.then(|| {
+        e.opening_angle
+            .unwrap_or(grsph_io::scene::DEFAULT_OPENING_ANGLE)
+    }))
+    .map_err(|e| RunError::Setup(e.to_string()))?;
+    sys.set_relative_courant(
+        scene.integrator.courant_speed == grsph_io::scene::CourantSpeed::Relative,
+    );
     let mut st = start.state;
     if let (Some(b), Some(seeds)) = (&inflow, &seeds) {
         for (a, s) in seeds.iter().enumerate() {
@@ -198,6 +255,7 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
         sys.forget_h_rates();
     }
     let first_step = start.step;
+    let original = start.original.clone();
     let from = LoopStart {
         t: start.t,
         step: start.step,
@@ -220,6 +278,22 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
         block,
     };
     let summary = time_loop(scene, opts, passes, from, &mut sim, &mut st);
+    // A star on an orbit: the debris's energies and fallback rate at the end.
+    let tde_scene = match &scene.particles {
+        ParticlesSpec::FromSnapshot { .. } => original.as_ref(),
+        _ => Some(scene),
+    };
+    if let (Ok(s), Some(Ok(tde))) = (&summary, tde_scene.and_then(crate::tde::TdeRun::of)) {
+        let d = &sim.sys.derived;
+        let x: Vec<[f64; 3]> = (0..st.len())
+            .map(|a| [st.x[0][a], st.x[1][a], st.x[2][a]])
+            .collect();
+        let v: Vec<[f64; 3]> = (0..st.len())
+            .map(|a| [d.v_up[0][a], d.v_up[1][a], d.v_up[2][a]])
+            .collect();
+        let line = tde.write(&sim.sys.metric, s.time, &x, &v, &sim.sys.nu, &opts.out_dir)?;
+        eprintln!("grsph: {line}");
+    }
     if let (Some(b), Ok(s)) = (&sim.block, &summary) {
         // What individual steps did, against every particle stepping at the finest bin's pace
         // (the global step those bins stand in for, up to the bins' rounding).
@@ -576,6 +650,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
 
     fn held(&self) -> &[bool] {
         self.sys.held()
+    }
+
+    fn gravitational_energy(&self) -> f64 {
+        self.sys.gravitational_energy()
     }
 
     fn budget(&self) -> Option<grsph_io::BoundaryBudget> {

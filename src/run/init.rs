@@ -64,7 +64,7 @@ pub(super) fn init_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, con
         .collect();
     ratio.sort_by(f64::total_cmp);
     let f = ratio[ratio.len() / 2];
-    if f.is_finite() && f > 0.0 {
+    if f.is_finite() && f > 0.0 && !crate::setup::keeps_baryon_numbers(scene) {
         for nu in &mut sys.nu {
             *nu *= f;
         }

@@ -117,6 +117,7 @@ pub fn resolve_passes(scene: &Scene) -> ActivePasses {
         grad_h: !dust && e.grad_h,
         reconstruction: !dust && e.viscosity && e.reconstruction != ReconstructionKind::None,
         matrix_forces: !dust && e.force_gradient == GradientKind::Matrix,
+        self_gravity: !dust && e.self_gravity,
     }
 }
 
@@ -194,10 +195,14 @@ fn prepare_out_dir(dir: &Path, overwrite: bool) -> Result<(), RunError> {
 }
 
 /// A file the run writes: `snapshot_NNNNN.h5` (and its picture `snapshot_NNNNN.png`),
-/// `checkpoint.h5`, `diagnostics.csv`.
+/// `checkpoint.h5`, `diagnostics.csv`, and for a star on an orbit `debris.csv`,
+/// `fallback.csv` and `fallback.png`.
 fn is_run_output(name: &str) -> bool {
     name == "checkpoint.h5"
         || name == "diagnostics.csv"
+        || name == "debris.csv"
+        || name == "fallback.csv"
+        || name == "fallback.png"
         || name
             .strip_prefix("snapshot_")
             .and_then(|r| r.strip_suffix(".h5").or_else(|| r.strip_suffix(".png")))

@@ -50,6 +50,11 @@ pub(super) trait Simulation {
     fn stats(&self, t: f64, st: &State) -> (f64, f64, u64);
     /// Which particles are held (boundary layers, left out of the totals); empty if none.
     fn held(&self) -> &[bool];
+    /// The fluid's gravitational self-energy (1/2) sum nu Phi at the last evaluation, 0 without
+    /// self-gravity.
+    fn gravitational_energy(&self) -> f64 {
+        0.0
+    }
     /// The running account of open boundaries (injection, accretion, held zones), or None
     /// for a run without them.
     fn budget(&self) -> Option<grsph_io::BoundaryBudget> {
@@ -225,6 +230,7 @@ pub(super) fn time_loop(
         );
         (row.w_min, row.w_max, row.con2prim_iterations) = sim.stats(t, st);
         row.boundary = sim.budget().unwrap_or_default();
+        row.gravitational_energy = sim.gravitational_energy();
         // The step is repeated from this state if it fails (the integrators' stages may have
         // overwritten `st`).
         backup.clone_from(st);

@@ -52,6 +52,13 @@ pub(crate) fn calibrates_each_particle(scene: &Scene) -> bool {
     matches!(scene.particles, ParticlesSpec::ShearLayers { .. })
 }
 
+/// Whether the start-up keeps the generator's baryon numbers as they are (a star: equal
+/// masses summing to the star's mass), rather than scaling them so that uniform regions start
+/// at the scene's density.
+pub(crate) fn keeps_baryon_numbers(scene: &Scene) -> bool {
+    matches!(scene.particles, ParticlesSpec::Star { .. })
+}
+
 /// Lattice positions and particle volume for a generator, in dimension `d`.
 /// sqrt(gamma) W at a point for a state: the factor from rest-frame to computing-frame density.
 pub(crate) type FrameFactor<'a> = &'a dyn Fn(&[f64; 3], &FluidState) -> Result<f64, RunError>;
@@ -60,6 +67,7 @@ mod blast;
 mod lattice;
 mod riemann;
 mod shear;
+pub mod star;
 
 /// What every generator reads: the scene, its dimension, the frame factor, the kernel's eta
 /// and the scene-seeded random stream (drawn in a fixed order, so a scene always generates the
@@ -109,6 +117,7 @@ pub(crate) fn generate(
         ParticlesSpec::ShearLayers { .. } => shear::seeds(&mut g)?,
         ParticlesSpec::Geodesics { .. }
         | ParticlesSpec::FromSnapshot { .. }
+        | ParticlesSpec::Star { .. }
         | ParticlesSpec::Michel { .. }
         | ParticlesSpec::GeodesicInflow { .. } => return Err(not_this(scene, "fluid-lattice")),
     };
@@ -283,6 +292,12 @@ pub fn exact_solution(scene: &Scene) -> Result<Exact, String> {
         ParticlesSpec::Geodesics { .. } => Err(
             "dust on geodesics is checked against its own orbit integrals (grsph_exact::orbits), \
              not a fluid state"
+                .into(),
+        ),
+        ParticlesSpec::Star { orbit: None, .. } => star::exact(scene),
+        ParticlesSpec::Star { .. } => Err(
+            "a star on an orbit has no closed-form state (its centre of mass follows a \
+             geodesic: the validation compares it with the dust solver)"
                 .into(),
         ),
         ParticlesSpec::FromSnapshot { .. } => {

@@ -29,6 +29,10 @@ pub struct DiagnosticsRow {
     /// What open boundaries have exchanged with the particle set up to this row (all zero
     /// for a run without them).
     pub boundary: BoundaryBudget,
+    /// The fluid's Newtonian gravitational self-energy (1/2) sum nu Phi (G = 1; 0 without
+    /// `effects.self_gravity`), from the evaluation at this row's state: with self-gravity the
+    /// conserved total on Minkowski is `energy + gravitational_energy`.
+    pub gravitational_energy: f64,
     /// Wall time since the start of the run, seconds.
     pub wall: f64,
 }
@@ -103,8 +107,9 @@ pub struct Diagnostics {
 
 /// The CSV header.
 /// The columns `injected_*`, `accreted_*` and `held_*` are the cumulative [`BoundaryBudget`]
-/// (`held_baryons` is always 0 and not written); the wall time stays the last column.
-pub const HEADER: &str = "time,dt,baryons,energy,momentum_x,momentum_y,momentum_z,angular_momentum_z,w_min,w_max,con2prim_iterations,injected_baryons,injected_energy,injected_angular_momentum_z,accreted_baryons,accreted_energy,accreted_angular_momentum_z,held_energy,held_angular_momentum_z,wall_s";
+/// (`held_baryons` is always 0 and not written); `gravitational_energy` is
+/// [`DiagnosticsRow::gravitational_energy`]; the wall time stays the last column.
+pub const HEADER: &str = "time,dt,baryons,energy,momentum_x,momentum_y,momentum_z,angular_momentum_z,w_min,w_max,con2prim_iterations,injected_baryons,injected_energy,injected_angular_momentum_z,accreted_baryons,accreted_energy,accreted_angular_momentum_z,held_energy,held_angular_momentum_z,gravitational_energy,wall_s";
 
 impl Diagnostics {
     /// Creates (or truncates) the table at `path` and writes the header.
@@ -127,7 +132,7 @@ impl Diagnostics {
         writeln!(
             self.out,
             "{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{},\
-             {:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.3}",
+             {:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.17e},{:.3}",
             r.time,
             r.dt,
             r.baryons,
@@ -147,6 +152,7 @@ impl Diagnostics {
             r.boundary.accreted.angular_momentum_z,
             r.boundary.held.energy,
             r.boundary.held.angular_momentum_z,
+            r.gravitational_energy,
             r.wall
         )?;
         self.out.flush()

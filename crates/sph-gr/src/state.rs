@@ -116,6 +116,9 @@ pub struct Derived {
     /// Largest characteristic coordinate speed along the D coordinate axes (for the Courant
     /// condition).
     pub v_char: Vec<f64>,
+    /// Largest characteristic speed relative to the particle's own coordinate velocity along
+    /// the D axes, max |lambda_+- - v^k| (for the relative Courant condition).
+    pub v_rel: Vec<f64>,
     /// 1 / h (for the pair loop).
     pub inv_h: Vec<f64>,
     /// P sqrt(-g) / (Omega N^2), the pressure factor of eqs. (30) and (39).
@@ -163,6 +166,7 @@ impl Derived {
             shift,
             gamma_up,
             v_char,
+            v_rel,
             inv_h,
             p_tilde,
             dn_dt,
@@ -175,8 +179,8 @@ impl Derived {
             force_matrix_fallbacks: _,
         } = self;
         for a in [
-            h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, inv_h,
-            p_tilde, dn_dt, p_guess,
+            h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, v_rel,
+            inv_h, p_tilde, dn_dt, p_guess,
         ] {
             a.resize(n, 0.0);
         }

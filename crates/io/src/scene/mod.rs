@@ -388,11 +388,71 @@ pub enum ParticlesSpec {
         #[serde(default)]
         held_shells: Option<usize>,
     },
+    /// A self-gravitating polytropic star (3D, `eos.kind = "ideal_gas"`, with
+    /// `effects.self_gravity`): the Lane-Emden profile of index `index` (P = K rho^(1 + 1/n)),
+    /// equal-mass particles on a face-centred cubic lattice in the unit ball stretched radially
+    /// so that each keeps its enclosed-mass fraction, relaxed at set-up in isolation (on flat
+    /// space, damped, with self-gravity and each particle's Lane-Emden entropy held fixed)
+    /// and then placed at `center`, at rest, or on `orbit` about the black hole. Masses and
+    /// radii are in solar units; inside the code G = c = 1 with `mass_unit` solar masses as
+    /// the unit of mass (the run prints the conversion).
+    Star {
+        /// Mass of the star, in solar masses.
+        mass: f64,
+        /// Radius of the star, in solar radii.
+        radius: f64,
+        /// Polytropic index n, 0 < n < 5 (1.5: a fully convective star, Gamma = 5/3; 3: the
+        /// Eddington standard model).
+        index: f64,
+        /// Approximate number of particles.
+        count: usize,
+        /// The code unit of mass in solar masses: on a black-hole spacetime the hole weighs
+        /// `spacetime.mass` times this.
+        mass_unit: f64,
+        /// Where the star's centre is when there is no orbit (default: the origin).
+        #[serde(default)]
+        center: [f64; 3],
+        /// How long the star is relaxed at set-up, in its dynamical times sqrt(R^3 / (G M))
+        /// (0: placed on the stretched lattice unrelaxed). Default [`STAR_RELAX_TIMES`].
+        #[serde(default)]
+        relax: Option<f64>,
+        /// The orbit about the black hole (needs `spacetime.kind = "kerr_schild"`); without it
+        /// the star is at rest at `center`.
+        #[serde(default)]
+        orbit: Option<StarOrbitSpec>,
+    },
     /// Continue from a snapshot or checkpoint.
     FromSnapshot {
         /// Path to the HDF5 file.
         path: String,
     },
+}
+
+/// A star's orbit about the black hole: parabolic, in the hole's equatorial plane (prograde
+/// or retrograde), its centre of mass started on the geodesic of a test particle.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StarOrbitSpec {
+    /// Penetration factor beta = r_t / r_p, with the tidal radius
+    /// r_t = R_* (M_hole / M_*)^(1/3) and the pericentre r_p a Boyer-Lindquist radius.
+    pub beta: f64,
+    /// Initial distance of the centre of mass, in tidal radii (> 1; default
+    /// [`STAR_START_RADII`]), on the incoming branch.
+    #[serde(default = "star_start")]
+    pub start: f64,
+    /// Orientation to the hole's spin: "prograde" (default) or "retrograde".
+    #[serde(default)]
+    pub sense: Sense,
+}
+
+/// `particles.relax` of a star when the scene gives none, in dynamical times.
+pub const STAR_RELAX_TIMES: f64 = 5.0;
+
+/// `particles.orbit.start` when the scene gives none, in tidal radii.
+pub const STAR_START_RADII: f64 = 3.0;
+
+fn star_start() -> f64 {
+    STAR_START_RADII
 }
 
 /// Lattice type of the uniform, blast and shear-layer generators.
@@ -479,10 +539,11 @@ fn default_sense() -> Sense {
 }
 
 /// Orbit sense relative to the hole's spin.
-#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum Sense {
     /// Co-rotating.
+    #[default]
     Prograde,
     /// Counter-rotating.
     Retrograde,
@@ -517,7 +578,21 @@ pub struct EffectsSpec {
     /// The gradient the momentum and energy equations exchange along: "kernel" (eqs. 30, 39,
     /// the default) or "matrix" (matrix-corrected, linearly exact).
     pub force_gradient: GradientKind,
+    /// The fluid's Newtonian self-gravity on top of the background metric (3D, open boxes,
+    /// global time steps): softened by the SPH kernel with its grad-h term, summed by a
+    /// Barnes-Hut tree (`grsph_sph_gr::self_gravity` states the approximation and where it
+    /// breaks down). Off by default; when off the pass is skipped entirely.
+    pub self_gravity: bool,
+    /// The tree's opening angle theta in [0, 1], measured against a node's bounding radius
+    /// about its centre of mass (0: direct summation, O(N^2)). Only with `self_gravity`;
+    /// default [`DEFAULT_OPENING_ANGLE`].
+    pub opening_angle: Option<f64>,
 }
+
+/// `effects.opening_angle` when the scene gives none: rms force errors of about 1e-3
+/// (`crates/gravity/tests/tree.rs` measures 1.8e-3 at 0.4 and 2.8e-2 at 0.8 on a Plummer
+/// sphere).
+pub const DEFAULT_OPENING_ANGLE: f64 = 0.5;
 
 /// `effects.reconstruction`: off, or the slope limiter of the reconstructed dissipation.
 #[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
@@ -579,6 +654,8 @@ impl Default for EffectsSpec {
             reconstruction: ReconstructionKind::None,
             gradient: None,
             force_gradient: GradientKind::Kernel,
+            self_gravity: false,
+            opening_angle: None,
         }
     }
 }
@@ -602,6 +679,22 @@ pub struct IntegratorSpec {
     /// (`grsph_integrate::block_leapfrog`; fluids with the leapfrog and the adaptive control
     /// only; at most [`MAX_TIME_BINS`]).
     pub time_bins: u32,
+    /// The Courant condition's signal speed: "coordinate" (the default: each particle's
+    /// largest characteristic coordinate speed |lambda_+-|) or "relative" (the characteristic
+    /// speeds relative to the emitting particle plus the particles' relative speed, over each
+    /// particle and its neighbours: bulk motion does not shrink the step; fluids only).
+    pub courant_speed: CourantSpeed,
+}
+
+/// `integrator.courant_speed`.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CourantSpeed {
+    /// max |lambda_+-| in the coordinate frame.
+    #[default]
+    Coordinate,
+    /// Relative to the particles.
+    Relative,
 }
 
 /// The most bins `integrator.time_bins` may ask for (`grsph_integrate::MAX_LEVELS`).
@@ -616,6 +709,7 @@ impl Default for IntegratorSpec {
             max_dt: 0.1,
             fixed_dt: None,
             time_bins: 0,
+            courant_speed: CourantSpeed::Coordinate,
         }
     }
 }

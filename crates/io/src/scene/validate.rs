@@ -478,6 +478,84 @@ impl Scene {
                     ));
                 }
             }
+            ParticlesSpec::Star {
+                mass,
+                radius,
+                index,
+                count,
+                mass_unit,
+                center,
+                relax,
+                orbit,
+            } => {
+                note(&mut errs, pos("particles.mass", *mass));
+                note(&mut errs, pos("particles.radius", *radius));
+                note(&mut errs, pos("particles.mass_unit", *mass_unit));
+                if !(index.is_finite() && *index > 0.0 && *index < 5.0) {
+                    errs.push(bad(
+                        "particles.index",
+                        index.to_string(),
+                        "a polytrope of finite radius needs 0 < n < 5",
+                    ));
+                }
+                if *count < 64 {
+                    errs.push(bad(
+                        "particles.count",
+                        count.to_string(),
+                        "a star needs at least 64 particles",
+                    ));
+                }
+                if !center.iter().all(|c| c.is_finite()) {
+                    errs.push(bad(
+                        "particles.center",
+                        format!("{center:?}"),
+                        "must be finite",
+                    ));
+                }
+                if let Some(r) = relax
+                    && !(r.is_finite() && *r >= 0.0)
+                {
+                    errs.push(bad(
+                        "particles.relax",
+                        r.to_string(),
+                        "must be finite and >= 0 (dynamical times)",
+                    ));
+                }
+                if !matches!(self.eos, EosSpec::IdealGas { .. }) {
+                    errs.push(bad(
+                        "eos.kind",
+                        "not ideal_gas".into(),
+                        "a star needs eos.kind = \"ideal_gas\" (its entropy profile is set \
+                         from the Lane-Emden solution)",
+                    ));
+                }
+                if !self.effects.self_gravity {
+                    errs.push(bad(
+                        "effects.self_gravity",
+                        "false".into(),
+                        "a star needs effects.self_gravity = true (without its own gravity it \
+                         is not in equilibrium)",
+                    ));
+                }
+                if let Some(o) = orbit {
+                    if !matches!(self.spacetime, SpacetimeSpec::KerrSchild { .. }) {
+                        errs.push(bad(
+                            "particles.orbit",
+                            "present".into(),
+                            "an orbit about a black hole needs spacetime.kind = \"kerr_schild\"",
+                        ));
+                    }
+                    note(&mut errs, pos("particles.orbit.beta", o.beta));
+                    if !(o.start.is_finite() && o.start > 1.0) {
+                        errs.push(bad(
+                            "particles.orbit.start",
+                            o.start.to_string(),
+                            "must exceed 1 (tidal radii): the star starts outside its tidal \
+                             radius",
+                        ));
+                    }
+                }
+            }
             ParticlesSpec::FromSnapshot { path } => {
                 if path.is_empty() {
                     errs.push(bad(
@@ -556,6 +634,37 @@ impl Scene {
                 "is a choice of the fluid's pair forces: dust has none (geodesics)",
             ));
         }
+        if let Some(theta) = e.opening_angle {
+            if !e.self_gravity {
+                errs.push(bad(
+                    "effects.opening_angle",
+                    theta.to_string(),
+                    "has no effect without effects.self_gravity = true",
+                ));
+            } else if !(0.0..=1.0).contains(&theta) {
+                errs.push(bad(
+                    "effects.opening_angle",
+                    theta.to_string(),
+                    "must lie in [0, 1] (0: direct summation)",
+                ));
+            }
+        }
+        if e.self_gravity {
+            let why = if dust {
+                Some("is the fluid's own gravity: dust particles are test particles")
+            } else if self.dimension != 3 {
+                Some("needs dimension = 3")
+            } else if dom.periodic.iter().any(|&p| p) {
+                Some("needs an open box (no periodic axis: the potential has no periodic images)")
+            } else if self.integrator.time_bins > 0 {
+                Some("is not yet available with individual time steps (integrator.time_bins > 0)")
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                errs.push(bad("effects.self_gravity", "true".into(), why));
+            }
+        }
         let it = &self.integrator;
         note(&mut errs, pos("integrator.courant", it.courant));
         // dt = courant h / c_signal: above 1 a step carries a signal further than a smoothing
@@ -578,6 +687,13 @@ impl Scene {
         }
         if let Some(dt) = it.fixed_dt {
             note(&mut errs, pos("integrator.fixed_dt", dt));
+        }
+        if it.courant_speed != super::CourantSpeed::Coordinate && dust {
+            errs.push(bad(
+                "integrator.courant_speed",
+                "relative".into(),
+                "is a fluid's signal speed: dust steps by max_dt",
+            ));
         }
         if it.time_bins > 0 {
             let why = if it.time_bins > super::MAX_TIME_BINS {

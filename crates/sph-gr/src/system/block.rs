@@ -183,12 +183,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     pub fn particle_timestep(&self, rates: &State, control: &TimestepControl, a: usize) -> f64 {
         let d = &self.derived;
         let s2: f64 = (0..3).map(|k| rates.s_dn[k][a] * rates.s_dn[k][a]).sum();
+        let speed = if self.relative_courant {
+            self.courant_signal_speed(a)
+        } else {
+            d.v_char[a]
+        };
         control.dt_by(1, |_| {
-            (
-                d.h[a],
-                d.v_char[a],
-                s2.sqrt() / (d.enthalpy[a] * d.theta[a]),
-            )
+            (d.h[a], speed, s2.sqrt() / (d.enthalpy[a] * d.theta[a]))
         })
     }
 

@@ -83,6 +83,8 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     permute_tmp: Work<f64>,
     /// Newtonian self-gravity of the fluid (`Sph::set_self_gravity`), off when `None`.
     pub(crate) gravity: Option<Box<crate::self_gravity::SelfGravity>>,
+    /// The Courant condition's signal speed relative to the particles (`set_relative_courant`).
+    pub(crate) relative_courant: bool,
     _dissipation: PhantomData<Dm>,
 }
 
@@ -171,6 +173,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             perm: Work::default(),
             permute_tmp: Work::default(),
             gravity: None,
+            relative_courant: false,
             _dissipation: PhantomData,
         })
     }
@@ -317,6 +320,16 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// components).
     pub fn timestep(&self, rates: &State, control: &grsph_integrate::TimestepControl) -> f64 {
         let d = &self.derived;
+        if self.relative_courant {
+            let speed: Vec<f64> = (0..self.len())
+                .into_par_iter()
+                .map(|a| self.courant_signal_speed(a))
+                .collect();
+            return control.dt_by(self.len(), |a| {
+                let s2: f64 = (0..3).map(|k| rates.s_dn[k][a] * rates.s_dn[k][a]).sum();
+                (d.h[a], speed[a], s2.sqrt() / (d.enthalpy[a] * d.theta[a]))
+            });
+        }
         control.dt_by(self.len(), |a| {
             let s2: f64 = (0..3).map(|k| rates.s_dn[k][a] * rates.s_dn[k][a]).sum();
             (
@@ -325,6 +338,30 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 s2.sqrt() / (d.enthalpy[a] * d.theta[a]),
             )
         })
+    }
+
+    /// Chooses the signal speed of the Courant condition: each particle's largest
+    /// characteristic coordinate speed |lambda_+-| (false, the default), or the relative one
+    /// (true): max over b in {a} and a's neighbours of (max_k |lambda_+-,b - v_b^k| +
+    /// |v_a - v_b|), the speed at which a signal from b can close on a (the characteristic
+    /// speeds relative to the emitting particle, plus the particles' own relative speed). It
+    /// does not shrink the step for matter in bulk motion (a star on its orbit moves at 0.1 c
+    /// with a sound speed of 1e-3 c); at rest the two agree to round-off.
+    pub fn set_relative_courant(&mut self, on: bool) {
+        self.relative_courant = on;
+    }
+
+    /// The relative Courant condition's signal speed of particle a (see
+    /// [`Sph::set_relative_courant`]), after an evaluation.
+    pub fn courant_signal_speed(&self, a: usize) -> f64 {
+        let d = &self.derived;
+        let va = [d.v_up[0][a], d.v_up[1][a], d.v_up[2][a]];
+        let mut s = d.v_rel[a];
+        self.for_each_neighbour(a, &mut |b| {
+            let dv2: f64 = (0..3).map(|k| (va[k] - d.v_up[k][b]).powi(2)).sum();
+            s = s.max(d.v_rel[b] + dv2.sqrt());
+        });
+        s
     }
 }
 

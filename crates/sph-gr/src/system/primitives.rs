@@ -101,6 +101,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 let cs = s.eos.sound_speed2(prim.n, prim.u).sqrt();
                 let g = &m.split.gamma_up;
                 let mut v_char = 0.0f64;
+                let mut v_rel = 0.0f64;
                 for k in 0..D {
                     let mut xi = [0.0; 3];
                     xi[k] = 1.0;
@@ -114,6 +115,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                         &xi,
                     );
                     v_char = v_char.max(lp.abs()).max(lm.abs());
+                    let vk = prim.v_up[k];
+                    v_rel = v_rel.max((lp - vk).abs()).max((lm - vk).abs());
                 }
                 Ok(PrimOut {
                     prim,
@@ -125,6 +128,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     grav_t,
                     cs,
                     v_char,
+                    v_rel,
                 })
             })();
         });
@@ -168,6 +172,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             d.lapse[a] = o.alpha;
             d.lorentz[a] = o.prim.lorentz;
             d.v_char[a] = o.v_char;
+            d.v_rel[a] = o.v_rel;
             d.inv_h[a] = 1.0 / d.h[a];
             d.p_tilde[a] = o.prim.p * o.sqrt_g / (d.omega[a] * d.n_comp[a] * d.n_comp[a]);
             d.cold_limit_count += usize::from(o.prim.cold_limit);
@@ -352,6 +357,7 @@ pub(super) struct PrimOut {
     grav_t: f64,
     cs: f64,
     v_char: f64,
+    v_rel: f64,
 }
 
 /// Characteristic coordinate speeds along direction xi (Banyuls et al. 1997; Font 2008,

@@ -19,6 +19,7 @@ mod kh_2d;
 mod michel;
 mod orbits;
 mod riemann;
+mod star;
 mod tube_multi_d;
 mod wall;
 
@@ -64,6 +65,7 @@ pub(crate) fn all() -> Vec<Problem> {
         p("michel", false, michel::michel),
         p("michel_gradients", false, michel::michel_gradients),
         p("michel_spin", false, michel::michel_spin),
+        p("star_isolated", false, star::star_isolated),
     ]
 }
 

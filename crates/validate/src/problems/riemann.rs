@@ -145,6 +145,7 @@ pub(crate) fn riemann_scene_with(c: &RiemannCase, count_left: usize, k: &Knobs) 
         max_dt: 0.01,
         fixed_dt: None,
         time_bins: k.time_bins,
+        ..IntegratorSpec::default()
     };
     s.output.every = c.t_end;
     s
