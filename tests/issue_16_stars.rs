@@ -281,6 +281,30 @@ fn a_star_on_an_orbit_writes_its_debris_energies() {
     // start (1/9 Delta E; the bins are 0.1 Delta E wide).
     assert!(mean.abs() < 0.15, "mean energy {mean} Delta E");
     assert!(dir.join("fallback.csv").exists() && dir.join("fallback.png").exists());
+    // The spread: with one velocity for all, epsilon - epsilon_cm = (M / r0^2) dx_r across
+    // the star, so sqrt(3) sigma_E = sqrt(3) sigma(x_r) M / r0^2 = 0.554 R M / r0^2 for the
+    // n = 1.5 Lane-Emden mass distribution (its rms radius is 0.554 R) = 0.0616 Delta E at
+    // r0 = 3 r_t. Within 10%: the 500-particle star, relaxed for half a dynamical time, holds
+    // its mass a few per cent off Lane-Emden's, and the tide's curvature across the star adds
+    // O(R / r0) = 0.3%.
+    let snap = Snapshot::read(&dir.join("snapshot_00001.h5")).unwrap();
+    let ks = KerrSchild::new(1.0, 0.9).unwrap();
+    let (mut m0, mut m1, mut m2) = (0.0, 0.0, 0.0);
+    for a in 0..snap.len() {
+        let e = grsph::tde::specific_energy(&ks, snap.time, &snap.x[a], &snap.v[a]);
+        m0 += snap.nu[a];
+        m1 += snap.nu[a] * e;
+        m2 += snap.nu[a] * e * e;
+    }
+    let sigma = (m2 / m0 - (m1 / m0).powi(2)).sqrt();
+    let spec = StarSpec::of(&scene).unwrap().unwrap();
+    let rt = spec.star.radius() * (1.0 / spec.star.mass()).cbrt();
+    let delta_e = grsph::tde::frozen_in_spread(1.0, spec.star.radius(), rt);
+    let spread = 3f64.sqrt() * sigma / delta_e;
+    assert!(
+        (spread / 0.0616 - 1.0).abs() < 0.1,
+        "sqrt(3) sigma_E = {spread:.4} Delta E"
+    );
 }
 
 #[test]
