@@ -59,6 +59,8 @@ pub struct EnergySpectrum {
     pub total: f64,
     /// Mass outside the binned range.
     pub outside: f64,
+    /// The binned range, +-`range` in units of `scale`.
+    pub range: f64,
 }
 
 /// Bins the particles' specific energies `eps` (masses `m`) in `bins` bins over
@@ -91,6 +93,7 @@ pub fn spectrum(eps: &[f64], m: &[f64], scale: f64, range: f64, bins: usize) -> 
         bound,
         total,
         outside,
+        range,
     }
 }
 
@@ -216,29 +219,17 @@ impl TdeRun {
         dir: &std::path::Path,
     ) -> Result<String, crate::RunError> {
         use std::fmt::Write as _;
-        let eps: Vec<f64> = x
-            .iter()
-            .zip(v)
-            .map(|(x, v)| specific_energy(metric, t, x, v))
-            .collect();
-        let de = frozen_in_spread(
+        let found = Debris::of(
+            metric,
+            t,
+            x,
+            v,
+            nu,
             self.hole_mass,
             self.spec.star.radius(),
             self.placement.tidal_radius,
         );
-        let spec = spectrum(&eps, nu, de, DEBRIS_RANGE, DEBRIS_BINS);
-        let curve = fallback(&spec, self.hole_mass);
-        // The mass-weighted spread sqrt(3) sigma_E (Delta E for a flat distribution over
-        // [-Delta E, Delta E]).
-        let (mut m0, mut m1, mut m2) = (0.0, 0.0, 0.0);
-        for (&e, &w) in eps.iter().zip(nu) {
-            if e.is_finite() {
-                m0 += w;
-                m1 += w * e;
-                m2 += w * e * e;
-            }
-        }
-        let sigma = (m2 / m0 - (m1 / m0).powi(2)).max(0.0).sqrt();
+        let (de, spec, curve) = (found.delta_e, &found.spectrum, &found.curve);
         let mu = self.spec.mass_unit;
         let days = self.days();
         let per_year = 365.25 / days * mu;
@@ -255,7 +246,7 @@ impl TdeRun {
              time_since_pericentre,dm_dt,days,msun_per_year\n",
             self.pericentre_time
         );
-        for (tt, r) in &curve {
+        for (tt, r) in curve {
             let _ = writeln!(
                 fb,
                 "{tt:.9e},{r:.9e},{:.6e},{:.6e}",
@@ -283,7 +274,7 @@ impl TdeRun {
             .map(|(tt, r)| (tt * days, r * per_year))
             .collect();
         let title = format!(
-            "{:.3} M_sun, {:.3} R_sun, n = {} star; beta = {}; black hole {:.3e} M_sun; t - t_p = {:.1} days",
+            "{:.3} M_sun, {:.3} R_sun, n = {} star; beta = {}; black hole {:.3e} M_sun; t - t_p = {:.3} days",
             self.spec.star.mass() * mu,
             self.spec.star.radius() * crate::star::KM_PER_SOLAR_MASS * mu
                 / crate::star::SOLAR_RADIUS_KM,
@@ -299,8 +290,7 @@ impl TdeRun {
             &dir.join("fallback.png"),
         )
         .map_err(|e| crate::RunError::Output(e.to_string()))?;
-        let peak = peak_and_slope(&curve, LATE_AFTER_PEAK);
-        let peak_text = match peak {
+        let peak_text = match found.peak {
             Some(((tp, rp), slope)) => format!(
                 "peak {:.4e} M_sun/yr at {:.2} days after pericentre, late slope {slope:.3}",
                 rp * per_year,
@@ -311,19 +301,94 @@ impl TdeRun {
         Ok(format!(
             "debris at t = {t:.2} ({:.2} days after pericentre): bound fraction {:.4}, energy \
              spread sqrt(3) sigma_E = {:.4} Delta E (Delta E = {de:.4e}), {:.2e} of the mass \
-             outside +-{DEBRIS_RANGE} Delta E; {peak_text}; wrote debris.csv, fallback.csv, \
+             outside +-{} Delta E; {peak_text}; wrote debris.csv, fallback.csv, \
              fallback.png",
             (t - self.pericentre_time) * days,
-            spec.bound / spec.total.max(f64::MIN_POSITIVE),
-            3f64.sqrt() * sigma / de,
-            spec.outside / spec.total.max(f64::MIN_POSITIVE)
+            found.bound_fraction(),
+            found.spread,
+            spec.outside / spec.total.max(f64::MIN_POSITIVE),
+            spec.range
         ))
     }
 }
 
-/// The binned energy range, in units of Delta E.
+/// The smallest binned energy range, in units of Delta E (wider when the debris's energies
+/// reach beyond it, as in deep encounters).
 pub const DEBRIS_RANGE: f64 = 3.0;
-/// Bins over [-DEBRIS_RANGE, DEBRIS_RANGE] Delta E.
-pub const DEBRIS_BINS: usize = 60;
+/// Bins per unit of Delta E.
+pub const BINS_PER_DELTA_E: f64 = 10.0;
+
+/// The debris of a star on an orbit at one time: its energies binned, the fallback rate, the
+/// spread and the peak.
+#[derive(Clone, Debug)]
+pub struct Debris {
+    /// The frozen-in spread Delta E = M R_* / r_t^2 (the energy unit of the bins).
+    pub delta_e: f64,
+    /// dM/depsilon over +-`spectrum.range` Delta E in bins of 1 / BINS_PER_DELTA_E Delta E.
+    pub spectrum: EnergySpectrum,
+    /// The fallback rate (t - t_p, dM/dt) in code units ([`fallback`]).
+    pub curve: Vec<(f64, f64)>,
+    /// The mass-weighted spread sqrt(3) sigma_E in units of Delta E (1 for a flat
+    /// distribution over [-Delta E, Delta E]).
+    pub spread: f64,
+    /// The fallback curve's peak (time, rate) and its late-time slope beyond
+    /// [`LATE_AFTER_PEAK`] times the peak time ([`peak_and_slope`]), if any mass is bound.
+    pub peak: Option<((f64, f64), f64)>,
+}
+
+impl Debris {
+    /// The debris of the particles at `x` with coordinate velocities `v` and baryon numbers
+    /// `nu` at time `t` about a hole of mass `hole_mass` (the metric's), for a star of radius
+    /// `star_radius` and tidal radius `tidal_radius`. The binned range is the smallest whole
+    /// number of Delta E, at least DEBRIS_RANGE, that holds every particle.
+    #[allow(clippy::too_many_arguments)]
+    pub fn of<M: Metric>(
+        metric: &M,
+        t: f64,
+        x: &[[f64; 3]],
+        v: &[[f64; 3]],
+        nu: &[f64],
+        hole_mass: f64,
+        star_radius: f64,
+        tidal_radius: f64,
+    ) -> Self {
+        let eps: Vec<f64> = x
+            .iter()
+            .zip(v)
+            .map(|(x, v)| specific_energy(metric, t, x, v))
+            .collect();
+        let de = frozen_in_spread(hole_mass, star_radius, tidal_radius);
+        let reach = eps
+            .iter()
+            .filter(|e| e.is_finite())
+            .fold(0.0f64, |m, e| m.max(e.abs()))
+            / de;
+        let range = DEBRIS_RANGE.max((reach * (1.0 + 1e-9)).ceil());
+        let bins = (2.0 * range * BINS_PER_DELTA_E).round() as usize;
+        let spectrum = spectrum(&eps, nu, de, range, bins);
+        let curve = fallback(&spectrum, hole_mass);
+        let (mut m0, mut m1, mut m2) = (0.0, 0.0, 0.0);
+        for (&e, &w) in eps.iter().zip(nu) {
+            if e.is_finite() {
+                m0 += w;
+                m1 += w * e;
+                m2 += w * e * e;
+            }
+        }
+        let sigma = (m2 / m0 - (m1 / m0).powi(2)).max(0.0).sqrt();
+        Self {
+            delta_e: de,
+            peak: peak_and_slope(&curve, LATE_AFTER_PEAK),
+            spectrum,
+            curve,
+            spread: 3f64.sqrt() * sigma / de,
+        }
+    }
+
+    /// The bound fraction of the mass.
+    pub fn bound_fraction(&self) -> f64 {
+        self.spectrum.bound / self.spectrum.total.max(f64::MIN_POSITIVE)
+    }
+}
 /// The late-time slope is fitted beyond this multiple of the peak time.
 pub const LATE_AFTER_PEAK: f64 = 3.0;

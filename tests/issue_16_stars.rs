@@ -8,7 +8,7 @@ use grsph::metric::{KerrSchild, Metric};
 use grsph::run::{RunOptions, run};
 use grsph::star::{Placement, StarSpec, profile_match};
 
-fn star_text(
+pub(crate) fn star_text(
     count: usize,
     relax: f64,
     end: f64,
@@ -48,7 +48,7 @@ every = {every}
     )
 }
 
-fn opts(dir: &std::path::Path, text: &str) -> RunOptions {
+pub(crate) fn opts(dir: &std::path::Path, text: &str) -> RunOptions {
     RunOptions {
         out_dir: dir.to_path_buf(),
         scene_text: text.to_owned(),
@@ -57,7 +57,7 @@ fn opts(dir: &std::path::Path, text: &str) -> RunOptions {
     }
 }
 
-fn csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
+pub(crate) fn csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let header = lines
@@ -367,4 +367,89 @@ fn the_relative_courant_speed_ignores_bulk_motion() {
             assert!(ratio > 30.0 && ratio < 80.0, "ratio {ratio}");
         }
     }
+}
+
+#[test]
+fn a_star_that_is_not_disrupted_follows_its_geodesic() {
+    // beta = 0.3 (r_p = 157 M, a = 0.9 prograde), 500 particles relaxed for one dynamical
+    // time, started at 5 r_t and run to 200 M after pericentre: the centre of mass against a
+    // test particle started at the same event with the same u_i, integrated by the dust
+    // solver. An extended body's centre leaves the geodesic through the tidal coupling of its
+    // quadrupole, a relative acceleration ~ (R / r)^2 of gravity's, so by a few dynamical
+    // times of pericentre passage by about R^2 / r_p = 1.4e-3 M; the tree's force error adds a
+    // momentum error of about 1e-3 of the self-gravity, whose sum is zero only up to it. Held
+    // to R^2 / r_p (measured: 5.7e-5 M). The star stays bound: nearly all its mass within 2 R
+    // of the centre.
+    let ks = "kind = \"kerr_schild\"\nmass = 1.0\nspin = 0.9";
+    let orbit = "orbit = { beta = 0.3, start = 5.0 }";
+    let probe = star_text(500, 1.0, 1.0, 1.0, ks, orbit);
+    let scene = Scene::from_toml(&probe, "b03.toml").unwrap();
+    let spec = StarSpec::of(&scene).unwrap().unwrap();
+    let grsph::io::scene::ParticlesSpec::Star { orbit: Some(o), .. } = &scene.particles else {
+        unreachable!("a star on an orbit")
+    };
+    let place = Placement::new(&spec, o, 1.0, 0.9).unwrap();
+    let end = place.time_to_pericentre + 200.0;
+    let text = star_text(500, 1.0, end, end, ks, orbit);
+    let scene = Scene::from_toml(&text, "b03.toml").unwrap();
+    let dir = common::tmp("star16-b03");
+    run(&scene, &opts(&dir, &text)).unwrap();
+    let star = Snapshot::read(&dir.join("snapshot_00001.h5")).unwrap();
+    let m: f64 = star.nu.iter().sum();
+    let cm: [f64; 3] = core::array::from_fn(|k| {
+        (0..star.len())
+            .map(|a| star.nu[a] * star.x[a][k])
+            .sum::<f64>()
+            / m
+    });
+    let dust = format!(
+        r#"name = "b03dust"
+dimension = 3
+end_time = {end}
+[spacetime]
+{ks}
+[eos]
+kind = "dust"
+[particles]
+kind = "geodesics"
+list = [{{ x = {:?}, u = {:?} }}]
+[integrator]
+kind = "ssp_rk3"
+max_dt = 0.5
+[output]
+every = {end}
+"#,
+        place.x, place.u_dn
+    );
+    let dscene = Scene::from_toml(&dust, "b03dust.toml").unwrap();
+    let ddir = common::tmp("star16-b03-dust");
+    run(&dscene, &opts(&ddir, &dust)).unwrap();
+    let geo = Snapshot::read(&ddir.join("snapshot_00001.h5")).unwrap();
+    assert!((geo.time - star.time).abs() < 1e-9 * end);
+    let off: f64 = (0..3)
+        .map(|k| (cm[k] - geo.x[0][k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let r = spec.star.radius();
+    eprintln!(
+        "beta 0.3: centre of mass {cm:?}, geodesic {:?}: {off:.3e} M = {:.2e} R apart at t = {}",
+        geo.x[0],
+        off / r,
+        star.time
+    );
+    assert!(
+        off < r * r / place.pericentre,
+        "centre of mass {off:.3e} M off the geodesic"
+    );
+    let inside: f64 = (0..star.len())
+        .filter(|&a| {
+            (0..3).map(|k| (star.x[a][k] - cm[k]).powi(2)).sum::<f64>() < (2.0 * r).powi(2)
+        })
+        .map(|a| star.nu[a])
+        .sum();
+    assert!(
+        inside > 0.99 * m,
+        "{:.4} of the mass within 2 R",
+        inside / m
+    );
 }

@@ -24,6 +24,7 @@ mod issue_14_leapfrog;
 mod issue_15_render;
 mod issue_15_runs;
 mod issue_15_yt;
+mod issue_16_entropy;
 mod issue_16_self_gravity;
 mod issue_16_stars;
 mod issue_3_marti_mueller_1;

@@ -110,10 +110,15 @@ pub(super) fn sph_params(scene: &Scene, kind: KernelKind, d: usize) -> SphParams
             decay: e.decay,
             alpha_u: e.alpha_u,
             reconstruction: reconstruction(e),
+            relative_signal: e.signal_speed == grsph_io::scene::CourantSpeed::Relative,
         },
         force_gradient: match e.force_gradient {
             GradientKind::Kernel => ForceGradient::Kernel,
             GradientKind::Matrix => ForceGradient::Matrix,
+        },
+        thermal: match e.thermal {
+            grsph_io::scene::ThermalKind::Energy => grsph_sph_gr::Thermal::Energy,
+            grsph_io::scene::ThermalKind::Entropy => grsph_sph_gr::Thermal::Entropy,
         },
         ..SphParams::default()
     }

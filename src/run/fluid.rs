@@ -249,6 +249,11 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
     if let (Some(b), Some(&nu0)) = (&mut inflow, sys.nu.first()) {
         b.set_nu(nu0);
     }
+    // The entropy form's A from the primitives (a restart's e is the state's own: the loop
+    // writes it from A at every step's start). Before a restart's guesses are put back, since
+    // it runs a density pass.
+    sys.init_entropy(start.t, &mut st)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
     if let Some((h, p)) = start.guesses {
         sys.derived.h = h;
         sys.derived.p_guess = p;
@@ -475,6 +480,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
 {
     fn rhs(&mut self, t: f64, st: &State, rates: &mut State) -> Result<(), grsph_sph_gr::SphError> {
         self.sys.rhs(t, st, rates)
+    }
+
+    fn sync_energy(&self, t: f64, st: &mut State) -> Result<(), grsph_sph_gr::SphError> {
+        self.sys.energy_from_entropy(t, st)
     }
 
     fn time_step(&self, rates: &State) -> f64 {

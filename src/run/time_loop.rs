@@ -16,6 +16,11 @@ pub(super) trait Simulation {
     fn rhs(&mut self, t: f64, st: &State, rates: &mut State) -> Result<(), SphError>;
     /// The time step that the rates of this state allow (the scene's control).
     fn time_step(&self, rates: &State) -> f64;
+    /// After the step's start evaluation: make `st`'s e the state's own where it is not the
+    /// evolved variable (the entropy form); nothing otherwise.
+    fn sync_energy(&self, _t: f64, _st: &mut State) -> Result<(), SphError> {
+        Ok(())
+    }
     /// One step of the scene's integrator over dt; `k0` holds the rates at its start. Returns
     /// true if the step left in `k0` the rates to start the next step from (the
     /// one-evaluation leapfrog), so that the loop makes no evaluation of its own; on error
@@ -170,6 +175,11 @@ pub(super) fn time_loop(
                 message: e.to_string(),
             })?;
         }
+        sim.sync_energy(t, st).map_err(|e| RunError::Physics {
+            t,
+            step: step_no,
+            message: format!("the energy from the entropy: {e}"),
+        })?;
         let snapshot_now =
             t >= next_out * (1.0 - 1e-12) || done || step_no == step_start && step_start == 0;
         // Snapshot data are gathered only on the steps that write them.

@@ -26,7 +26,8 @@
 //! branch. The relaxed layout is mapped into the hole's frame by x = x_cm + Q^(-1/2) x_rel with
 //! Q_ij = gamma_ij + u_i u_j at the centre of mass (the fluid's rest-frame metric on the
 //! slice), so that proper rest-frame separations, and with them the rest densities, are the
-//! relaxed ones; every particle moves with the centre of mass's coordinate velocity.
+//! relaxed ones (this mapping is derived here); every particle moves with the centre of mass's
+//! coordinate velocity.
 
 use super::Seed;
 use super::{Exact, ExactState, Region, not_this};
@@ -545,7 +546,8 @@ impl Placement {
             Sense::Prograde => 1.0,
             Sense::Retrograde => -1.0,
         };
-        // The marginally bound orbit (Bardeen, Press & Teukolsky 1972, eq. 2.19), a signed by
+        // The marginally bound orbit (Bardeen, Press & Teukolsky 1972; their equatorial
+        // circular-orbit formulae, equation number not checked here), a signed by
         // the sense: a parabolic orbit with a pericentre inside it plunges.
         let a = sign * spin;
         let r_mb = 2.0 * mass - a + 2.0 * (mass * (mass - a)).sqrt();
@@ -644,7 +646,8 @@ impl Placement {
 /// The Kerr-Schild time a parabolic (E = 1) equatorial geodesic of angular momentum `l`
 /// takes from radius `r0` in to its pericentre `rp`: in Boyer-Lindquist form r^2 dr/dtau =
 /// -sqrt(R(r)) and r^2 dt/dtau = (r^2 + a^2) / Delta (E (r^2 + a^2) - a L) + a (L - a E)
-/// (Bardeen, Press & Teukolsky 1972, eqs. 2.7-2.9 at theta = pi/2), plus the Kerr-Schild
+/// (the Carter equations of motion at theta = pi/2, as in Bardeen, Press & Teukolsky 1972;
+/// equation numbers not checked here), plus the Kerr-Schild
 /// shift of the time coordinate dt_KS = dt_BL + 2 M r / Delta dr. The square-root singularity
 /// at the turning point is removed by r = rp + s^2 (composite Simpson in s).
 pub fn time_to_pericentre(m: f64, a: f64, l: f64, r0: f64, rp: f64) -> f64 {

@@ -105,6 +105,20 @@ pub enum Con2PrimError {
         /// u at P = 0 (or -inf if even P = 0 gives h^2 <= 0).
         u_cold: f64,
     },
+    /// The entropy variable is negative or not finite, or the EOS has none
+    /// ([`con2prim_entropy`]; then `entropy` is NaN).
+    #[error(
+        "invalid state N = {n_comp}, S = {s_dn:?}, entropy A = {entropy} (must be finite and \
+         >= 0, N > 0, with an EOS that has an entropy variable)"
+    )]
+    InvalidEntropy {
+        /// N.
+        n_comp: f64,
+        /// S_i.
+        s_dn: [f64; 3],
+        /// A.
+        entropy: f64,
+    },
     /// The iteration did not converge.
     #[error("con2prim did not converge for N = {n_comp}, S = {s_dn:?}, e = {e} (last P = {p})")]
     NotConverged {
@@ -275,6 +289,107 @@ pub fn con2prim<E: Eos>(
         }
     }
     Err(Con2PrimError::NotConverged { n_comp, s_dn, e, p })
+}
+
+/// Recovers the primitives from (N, S_i) and the entropy variable A of the EOS
+/// ([`Eos::entropy`]) instead of e, and returns them with the e they imply
+/// (`SphParams::thermal = Thermal::Entropy`).
+///
+/// With u = u(n, A), h = 1 + u + P / n and n = N / (sqrt(gamma) W), the unknown is
+/// z = W^2 - 1 and the residual g(z) = z h^2 - S^2. At fixed entropy dh/dn = h c_s^2 / n (the
+/// first law dh = T ds + dP / n), so dg/dz = h^2 (1 - c_s^2 V^2) > 0: g is increasing, with
+/// g(0) = -S^2 <= 0 and g(S^2) = S^2 (h^2 - 1) >= 0, and Newton-Raphson with the analytic
+/// derivative is safeguarded by bisection on [0, S^2]. Then
+/// e = alpha (h W - P sqrt(gamma) / N) - beta^i S_i. Any A >= 0 gives u >= 0: the internal energy is never the small difference of
+/// e and the cold energy, which is what makes this form robust in cold, fast flow (u << v^2).
+pub fn con2prim_entropy<E: Eos>(
+    eos: &E,
+    n_comp: f64,
+    s_dn: [f64; 3],
+    a: f64,
+    split: &Split3p1,
+    params: &Con2PrimParams,
+) -> Result<(Primitive, f64), Con2PrimError> {
+    let invalid = Con2PrimError::InvalidEntropy {
+        n_comp,
+        s_dn,
+        entropy: a,
+    };
+    if !(n_comp > 0.0
+        && n_comp.is_finite()
+        && a >= 0.0
+        && a.is_finite()
+        && s_dn.iter().all(|v| v.is_finite()))
+    {
+        return Err(invalid);
+    }
+    let g = &split.gamma_up;
+    let mut s2 = 0.0;
+    for i in 0..3 {
+        for j in 0..3 {
+            s2 += g[i][j] * s_dn[i] * s_dn[j];
+        }
+    }
+    let s2 = s2.max(0.0);
+    let c = split.sqrt_gamma / n_comp;
+    let trial = |z: f64| -> Option<(Trial, f64, f64)> {
+        let w = (1.0 + z).sqrt();
+        let n = 1.0 / (c * w);
+        let u = eos.u_at_entropy(n, a)?;
+        let p = eos.pressure(n, u);
+        let h = 1.0 + u + p / n;
+        Some((Trial { h, w, n, u }, p, eos.sound_speed2(n, u)))
+    };
+    let no_entropy = || Con2PrimError::InvalidEntropy {
+        n_comp,
+        s_dn,
+        entropy: f64::NAN,
+    };
+    let (mut lo, mut hi) = (0.0f64, s2);
+    let (t0, _, _) = trial(0.0).ok_or_else(no_entropy)?;
+    // h is largest at z = 0, so S^2 / h(0)^2 is a lower bound of the root.
+    let mut z = s2 / (t0.h * t0.h);
+    lo = lo.max(z.min(hi));
+    let mut it = 0;
+    let (t, p) = loop {
+        let (t, p, cs2) = trial(z).ok_or_else(no_entropy)?;
+        let f = z * t.h * t.h - s2;
+        if s2 == 0.0 || f == 0.0 {
+            break (t, p);
+        }
+        if f > 0.0 {
+            hi = hi.min(z);
+        } else {
+            lo = lo.max(z);
+        }
+        let v2 = z / (1.0 + z);
+        let df = t.h * t.h * (1.0 - cs2 * v2);
+        let mut next = z - f / df;
+        if !(next >= lo && next <= hi && next.is_finite()) {
+            next = 0.5 * (lo + hi);
+        }
+        it += 1;
+        let step = (next - z).abs();
+        z = next;
+        // g is known only to a few eps of S^2, so z only to a few eps / (1 - c_s^2 V^2)
+        // relative (up to ~10 eps in hot ultra-relativistic flow): Newton then alternates
+        // between the two sides of the root; a bracket that narrow is converged.
+        if step <= params.tol * z || hi - lo <= params.tol.max(32.0 * f64::EPSILON) * hi {
+            let (t, p, _) = trial(z).ok_or_else(no_entropy)?;
+            break (t, p);
+        }
+        if it >= params.max_iter {
+            return Err(Con2PrimError::NotConverged {
+                n_comp,
+                s_dn,
+                e: f64::NAN,
+                p,
+            });
+        }
+    };
+    let beta_s: f64 = (0..3).map(|i| split.beta_up[i] * s_dn[i]).sum();
+    let e = split.alpha * (t.h * t.w - c * p) - beta_s;
+    Ok((finish(s_dn, split, &t, p, false, it), e))
 }
 
 /// Velocities from the converged state: V_i = S_i / (h W), V^i = gamma^ij V_j,

@@ -17,6 +17,21 @@ pub trait Eos: Copy + Send + Sync + core::fmt::Debug {
         let h = 1.0 + u + p / n;
         ((pn + p / (n * n) * pu) / h).max(0.0)
     }
+    /// An entropy variable A(n, u), constant along an adiabat, if the EOS has one (the ideal
+    /// gas: A = P / n^Gamma); `None` for an EOS that cannot be evolved in entropy
+    /// (`SphParams::thermal`).
+    fn entropy(&self, _n: f64, _u: f64) -> Option<f64> {
+        None
+    }
+    /// u(n, A), the inverse of [`Eos::entropy`] at fixed n (`None` where `entropy` is `None`).
+    fn u_at_entropy(&self, _n: f64, _a: f64) -> Option<f64> {
+        None
+    }
+    /// dA/du at fixed n: the change of the entropy variable per unit of heat T ds = du at
+    /// fixed n (`None` where `entropy` is `None`).
+    fn entropy_per_heat(&self, _n: f64) -> Option<f64> {
+        None
+    }
 }
 
 /// Ideal gas P = (Gamma - 1) n u.
@@ -40,6 +55,18 @@ impl Eos for IdealGas {
     fn sound_speed2(&self, n: f64, u: f64) -> f64 {
         let p = self.pressure(n, u);
         self.gamma * p / (n + n * u + p)
+    }
+    #[inline]
+    fn entropy(&self, n: f64, u: f64) -> Option<f64> {
+        Some((self.gamma - 1.0) * u * n.powf(1.0 - self.gamma))
+    }
+    #[inline]
+    fn u_at_entropy(&self, n: f64, a: f64) -> Option<f64> {
+        Some(a * n.powf(self.gamma - 1.0) / (self.gamma - 1.0))
+    }
+    #[inline]
+    fn entropy_per_heat(&self, n: f64) -> Option<f64> {
+        Some((self.gamma - 1.0) * n.powf(1.0 - self.gamma))
     }
 }
 

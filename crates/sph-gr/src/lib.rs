@@ -50,7 +50,7 @@ pub use dust::{Geodesics, dust_lorentz};
 pub use eos::{Eos, IdealGas, Polytrope};
 pub use params::{
     Dissipation, DissipationModel, DissipationParams, ForceGradient, FullDissipation,
-    GradientEstimate, Ideal, Limiter, Reconstruction, SphParams,
+    GradientEstimate, Ideal, Limiter, Reconstruction, SphParams, Thermal,
 };
 pub use self_gravity::SelfGravity;
 pub use state::{Derived, State};
@@ -120,6 +120,9 @@ pub enum SphError {
     /// The neighbour search failed.
     #[error(transparent)]
     Neighbors(#[from] NeighborError),
+    /// A combination of settings the solver does not support, said in words.
+    #[error("unsupported: {0}")]
+    Unsupported(&'static str),
     /// The self-gravity tree refused its input (a non-finite position, names the particle).
     #[error("self-gravity: {0}")]
     Gravity(#[from] grsph_gravity::GravityError),

@@ -43,6 +43,12 @@ pub struct DissipationParams {
     /// Whether the viscosity and conductivity act on raw particle differences or on jumps
     /// reconstructed to the pair's midpoint (see [`crate::reconstruct`]).
     pub reconstruction: Reconstruction,
+    /// The viscosity's signal speed relative to each particle: max |lambda_+- - v.e| along
+    /// the pair's e (true) instead of the paper's coordinate-frame max |lambda_+-| (false, the
+    /// default). The two agree for particles at rest; for matter in bulk motion (a star on
+    /// its orbit at 0.1 c, sound speed 1e-3 c) the coordinate-frame speed is the bulk speed,
+    /// and the viscosity heats a smooth flow about v / c_s times too strongly.
+    pub relative_signal: bool,
 }
 
 impl Default for DissipationParams {
@@ -54,6 +60,7 @@ impl Default for DissipationParams {
             decay: 0.2,
             alpha_u: 1.0,
             reconstruction: Reconstruction::Off,
+            relative_signal: false,
         }
     }
 }
@@ -79,6 +86,33 @@ pub struct SphParams {
     /// The gradient the momentum and energy equations (and the dissipation) exchange along:
     /// the kernel's (eqs. 30, 39) or the matrix-corrected one (see [`crate::corrected`]).
     pub force_gradient: ForceGradient,
+    /// Which thermal variable con2prim takes u from: e (eq. 39, the default) or an entropy
+    /// variable evolved beside it ([`Thermal`]).
+    pub thermal: Thermal,
+}
+
+/// The thermal variable of the primitive recovery.
+///
+/// - `Energy`: u from (N, S_i, e) (`crate::con2prim::con2prim`), the paper's scheme; total
+///   energy conserved to the integrator's accuracy. u is the small difference of e and its cold
+///   part, so where u << v^2 and the integrator's error in e is larger than u (cold, fast flow:
+///   a star on its orbit, a debris stream) the recovery fails.
+/// - `Entropy`: besides e, each particle evolves the EOS's entropy variable A
+///   (`State::entropy`, A = P / n^Gamma for the ideal gas) with dA/dt from the artificial
+///   dissipation alone, and u comes from (N, S_i, A) (`crate::con2prim::con2prim_entropy`),
+///   positive whatever the integrator's errors (the dual-energy idea of Bryan et al. 1995,
+///   here everywhere; Phantom's GR mode evolves an entropy by default, Liptai & Price 2019).
+///   The semi-discrete ideal equations conserve each particle's entropy (they derive from a
+///   Lagrangian at fixed entropy, Rosswog 2010 section 2), so the two forms agree to the
+///   integrator's error; the total energy is then conserved only to that error. Needs an EOS
+///   with an entropy variable and the kernel-gradient forces (`ForceGradient::Kernel`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Thermal {
+    /// u from the canonical energy e.
+    #[default]
+    Energy,
+    /// u from an evolved entropy variable.
+    Entropy,
 }
 
 impl Default for SphParams {
@@ -91,6 +125,7 @@ impl Default for SphParams {
             con2prim: Con2PrimParams::default(),
             dissipation: DissipationParams::default(),
             force_gradient: ForceGradient::Kernel,
+            thermal: Thermal::Energy,
         }
     }
 }

@@ -14,6 +14,11 @@ pub struct State {
     pub e: Vec<f64>,
     /// Artificial-viscosity parameter alpha of each particle (evolved by the shock switch).
     pub alpha_av: Vec<f64>,
+    /// The EOS's entropy variable A (A = P / n^Gamma for the ideal gas), evolved by the
+    /// dissipation's heating; con2prim reads it instead of e with
+    /// `SphParams::thermal = Thermal::Entropy` ([`crate::Sph::init_entropy`] sets it from the
+    /// primitives). Unused (and zero) otherwise.
+    pub entropy: Vec<f64>,
 }
 
 impl Clone for State {
@@ -23,6 +28,7 @@ impl Clone for State {
             s_dn: self.s_dn.clone(),
             e: self.e.clone(),
             alpha_av: self.alpha_av.clone(),
+            entropy: self.entropy.clone(),
         }
     }
 
@@ -43,6 +49,7 @@ impl State {
             s_dn: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             e: vec![0.0; n],
             alpha_av: vec![0.0; n],
+            entropy: vec![0.0; n],
         }
     }
 
@@ -57,17 +64,37 @@ impl State {
     }
 
     /// All arrays, mutably, in a fixed order (for element-wise arithmetic).
-    pub fn arrays_mut(&mut self) -> [&mut Vec<f64>; 8] {
+    pub fn arrays_mut(&mut self) -> [&mut Vec<f64>; 9] {
         let [x0, x1, x2] = &mut self.x;
         let [s0, s1, s2] = &mut self.s_dn;
-        [x0, x1, x2, s0, s1, s2, &mut self.e, &mut self.alpha_av]
+        [
+            x0,
+            x1,
+            x2,
+            s0,
+            s1,
+            s2,
+            &mut self.e,
+            &mut self.alpha_av,
+            &mut self.entropy,
+        ]
     }
 
     /// All arrays in the same order as [`State::arrays_mut`].
-    pub fn arrays(&self) -> [&Vec<f64>; 8] {
+    pub fn arrays(&self) -> [&Vec<f64>; 9] {
         let [x0, x1, x2] = &self.x;
         let [s0, s1, s2] = &self.s_dn;
-        [x0, x1, x2, s0, s1, s2, &self.e, &self.alpha_av]
+        [
+            x0,
+            x1,
+            x2,
+            s0,
+            s1,
+            s2,
+            &self.e,
+            &self.alpha_av,
+            &self.entropy,
+        ]
     }
 
     /// Resizes every array to `n` particles (new entries zero).
@@ -127,6 +154,8 @@ pub struct Derived {
     pub dn_dt: Vec<f64>,
     /// Pressure of the previous evaluation (con2prim's starting guess).
     pub p_guess: Vec<f64>,
+    /// The canonical energy e that (N, S_i, A) imply, with `Thermal::Entropy` (else zero).
+    pub e_cons: Vec<f64>,
     /// Particles recovered in the cold limit in the last evaluation (see con2prim).
     pub cold_limit_count: usize,
     /// con2prim iterations summed over particles in the last evaluation.
@@ -171,6 +200,7 @@ impl Derived {
             p_tilde,
             dn_dt,
             p_guess,
+            e_cons,
             cold_limit_count: _,
             con2prim_iterations: _,
             slopes: _,
@@ -180,7 +210,7 @@ impl Derived {
         } = self;
         for a in [
             h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, v_rel,
-            inv_h, p_tilde, dn_dt, p_guess,
+            inv_h, p_tilde, dn_dt, p_guess, e_cons,
         ] {
             a.resize(n, 0.0);
         }
@@ -291,7 +321,7 @@ impl grsph_integrate::ParticleState for State {
     }
 }
 
-/// Positions are x; momenta are S_i, e and the viscosity parameter.
+/// Positions are x; momenta are S_i, e, the viscosity parameter and the entropy variable.
 impl grsph_integrate::SplitState for State {
     fn drift(&mut self, a: f64, rate: &Self) {
         for k in 0..3 {

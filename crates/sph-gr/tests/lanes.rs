@@ -210,3 +210,76 @@ fn lanes_do_not_depend_on_the_thread_count() {
             .all(|(p, q)| p.to_bits() == q.to_bits())
     );
 }
+
+#[test]
+fn lanes_equal_the_scalar_loop_with_the_relative_signal_speed() {
+    // The viscosity's signal speed relative to the particles (velocities up to 0.4 c here, so
+    // it differs from the coordinate-frame one in most pairs): lanes and scalar agree as
+    // before, and the rates differ from the coordinate-frame ones.
+    let ks = KerrSchild::new(1.0, 0.9).unwrap();
+    let (mut sys, st) =
+        setup::<_, _, Dissipation<true, false>, 3>(ks, CubicSpline, 12, 1.2, 19.5, false);
+    let (coordinate, _) = pair_sums(&mut sys, &st, PairLoop::Scalar);
+    sys.params.dissipation.relative_signal = true;
+    let (relative, _) = pair_sums(&mut sys, &st, PairLoop::Scalar);
+    let changed = (0..st.len())
+        .filter(|&a| relative.e[a].to_bits() != coordinate.e[a].to_bits())
+        .count();
+    assert!(
+        changed > st.len() / 2,
+        "{changed} of {} rates changed",
+        st.len()
+    );
+    check("M4 3D Kerr-Schild viscosity, relative signal", (sys, st));
+}
+
+#[test]
+fn the_entropy_rate_is_the_dissipations_heating() {
+    // The jittered lattice on Kerr-Schild (a = 0.9, about 20 M out) with velocities up to
+    // 0.4 c: the entropy form's dA/dt against the heating measured directly, the same state's
+    // de/dt - v^i dS_i/dt with the dissipation compiled in minus without it, times
+    // (dA/du)_n Theta. The ideal pair terms' share of de/dt - v^i dS_i/dt is
+    // P sqrt(-g) / N^2 dN/dt exactly (docs/equations.md 3.9), which the solver subtracts.
+    use grsph_sph_gr::{Eos, Thermal};
+    let ks = KerrSchild::new(1.0, 0.9).unwrap();
+    let (mut full, mut st) =
+        setup::<_, _, Dissipation<true, true>, 3>(ks, CubicSpline, 10, 1.2, 19.5, false);
+    let (mut ideal, _) =
+        setup::<_, _, Dissipation<false, false>, 3>(ks, CubicSpline, 10, 1.2, 19.5, false);
+    full.params.thermal = Thermal::Entropy;
+    ideal.params.thermal = Thermal::Entropy;
+    full.init_entropy(0.0, &mut st).unwrap();
+    let n = st.len();
+    let (mut rf, mut ri) = (State::zeros(n), State::zeros(n));
+    full.rhs(0.0, &st, &mut rf).unwrap();
+    ideal.rhs(0.0, &st, &mut ri).unwrap();
+    // The ideal equations leave each particle's entropy alone, exactly.
+    assert!(ri.entropy.iter().all(|&r| r.to_bits() == 0));
+    let d = &full.derived;
+    let eos = IdealGas { gamma: 5.0 / 3.0 };
+    let (mut heated, mut worst) = (0, 0.0f64);
+    for a in 0..n {
+        let vds = |r: &State| (0..3).map(|k| d.v_up[k][a] * r.s_dn[k][a]).sum::<f64>();
+        let per = eos.entropy_per_heat(d.n[a]).unwrap() * d.theta[a];
+        let expected = per * ((rf.e[a] - vds(&rf)) - (ri.e[a] - vds(&ri)));
+        // Round-off of the ~60-term pair sums in de/dt and v.dS/dt, bounded by the rates'
+        // magnitudes.
+        let mut scale = rf.e[a].abs() + ri.e[a].abs();
+        for k in 0..3 {
+            scale += (d.v_up[k][a] * rf.s_dn[k][a]).abs() + (d.v_up[k][a] * ri.s_dn[k][a]).abs();
+        }
+        scale *= per;
+        let err = (rf.entropy[a] - expected).abs() / scale;
+        worst = worst.max(err);
+        assert!(
+            err < 64.0 * f64::EPSILON,
+            "particle {a}: dA/dt {} against {expected}",
+            rf.entropy[a]
+        );
+        heated += usize::from(expected.abs() > 1e3 * f64::EPSILON * scale);
+    }
+    // Not an empty check: most particles have approaching neighbours, and the conductivity
+    // acts on every u difference.
+    assert!(heated > n / 2, "{heated} of {n} particles heated");
+    eprintln!("entropy rate against the heating: worst {worst:.2e} of the rates' scale");
+}

@@ -587,6 +587,40 @@ pub struct EffectsSpec {
     /// about its centre of mass (0: direct summation, O(N^2)). Only with `self_gravity`;
     /// default [`DEFAULT_OPENING_ANGLE`].
     pub opening_angle: Option<f64>,
+    /// What con2prim takes the internal energy from: "energy" (the canonical energy e of
+    /// eq. 39, the default; total energy conserved to round-off on static metrics) or
+    /// "entropy" (an entropy variable A = P / n^Gamma evolved beside e, heated by the
+    /// dissipation alone; u stays positive in cold, fast flow such as a star on its orbit,
+    /// where u is far below the integrator's error in e). Ideal gas, kernel-gradient forces,
+    /// no radial inflow.
+    pub thermal: ThermalKind,
+    /// The viscosity's signal speed: "coordinate" (the default, as in the paper: max
+    /// |lambda_+-| in the coordinate frame) or "relative" (max |lambda_+- - v.e| relative to
+    /// each particle's own velocity along the pair's direction): the two agree at rest; in
+    /// bulk motion the first is the bulk speed and overheats smooth flow by about v / c_s.
+    /// Only with viscosity.
+    pub signal_speed: CourantSpeed,
+}
+
+/// `effects.thermal`: the variable the internal energy is recovered from.
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ThermalKind {
+    /// The canonical energy e.
+    #[default]
+    Energy,
+    /// An evolved entropy variable.
+    Entropy,
+}
+
+impl ThermalKind {
+    /// The name as written in a scene.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Energy => "energy",
+            Self::Entropy => "entropy",
+        }
+    }
 }
 
 /// `effects.opening_angle` when the scene gives none: rms force errors of about 1e-3
@@ -656,6 +690,8 @@ impl Default for EffectsSpec {
             force_gradient: GradientKind::Kernel,
             self_gravity: false,
             opening_angle: None,
+            thermal: ThermalKind::Energy,
+            signal_speed: CourantSpeed::Coordinate,
         }
     }
 }

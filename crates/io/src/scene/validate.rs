@@ -634,6 +634,33 @@ impl Scene {
                 "is a choice of the fluid's pair forces: dust has none (geodesics)",
             ));
         }
+        if e.signal_speed != CourantSpeed::Coordinate && !e.viscosity {
+            errs.push(bad(
+                "effects.signal_speed",
+                "relative".to_string(),
+                "is the viscosity's signal speed: it has no effect with effects.viscosity = false",
+            ));
+        }
+        if e.thermal == ThermalKind::Entropy {
+            let why = if !matches!(self.eos, EosSpec::IdealGas { .. }) {
+                Some("needs eos.kind = \"ideal_gas\" (the entropy variable is P / n^Gamma)")
+            } else if e.force_gradient != GradientKind::Kernel {
+                Some(
+                    "needs effects.force_gradient = \"kernel\" (the matrix-corrected pressure \
+                     terms do not conserve the entropy the heating is measured against)",
+                )
+            } else if matches!(
+                self.particles,
+                ParticlesSpec::Michel { .. } | ParticlesSpec::GeodesicInflow { .. }
+            ) {
+                Some("is not built for a radial inflow (its injected shells carry e only)")
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                errs.push(bad("effects.thermal", "entropy".to_string(), why));
+            }
+        }
         if let Some(theta) = e.opening_angle {
             if !e.self_gravity {
                 errs.push(bad(

@@ -58,6 +58,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     }
 
     fn active_passes(&mut self, t: f64, state: &State, out: &mut State) -> Result<(), SphError> {
+        if self.params.thermal == crate::Thermal::Entropy {
+            self.check_entropy_form()?;
+        }
         self.density(state)?;
         for (ta, &on) in self.density_times.iter_mut().zip(&self.active) {
             if on {

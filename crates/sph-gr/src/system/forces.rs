@@ -218,7 +218,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         )
     }
 
-    /// Largest |characteristic speed| of particle `a` along direction `e`.
+    /// Largest |characteristic speed| of particle `a` along direction `e`: in the coordinate
+    /// frame, or relative to the particle's own coordinate velocity along `e` with
+    /// `DissipationParams::relative_signal`.
     #[inline]
     pub(super) fn signal_speed(&self, a: usize, e: &[f64; 3]) -> f64 {
         let d = &self.derived;
@@ -232,7 +234,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             d.cs[a],
             e,
         );
-        lp.abs().max(lm.abs())
+        if self.params.dissipation.relative_signal {
+            let v_e = d.v_up[0][a] * e[0] + d.v_up[1][a] * e[1] + d.v_up[2][a] * e[2];
+            (lp - v_e).abs().max((lm - v_e).abs())
+        } else {
+            lp.abs().max(lm.abs())
+        }
     }
 
     /// The pair loop in one-sided form: each particle sums over its own neighbours and writes
@@ -396,12 +403,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// dx^i/dt = v^i and the viscosity switch (Morris & Monaghan 1997):
     /// d alpha/dt = max(dN/dt / N, 0) (alpha_max - alpha) - (alpha - alpha_min) decay c_s / h,
     /// zero when the switch (or viscosity) is off and for held particles (which move with
-    /// their own velocity).
+    /// their own velocity); and the entropy variable's rate (`Sph::entropy_rates`).
     pub fn finish_rates(&self, state: &State, out: &mut State) {
         let d = &self.derived;
         for k in 0..3 {
             out.x[k].copy_from_slice(&d.v_up[k]);
         }
+        self.entropy_rates(out);
         let p = &self.params.dissipation;
         if !(Dm::VISCOSITY && p.switch) {
             out.alpha_av.fill(0.0);
@@ -412,6 +420,36 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             let source = (d.dn_dt[a] / d.n_comp[a]).max(0.0) * (p.alpha_max - alpha);
             let decay = (alpha - p.alpha_min) * p.decay * d.cs[a] / d.h[a];
             out.alpha_av[a] = if self.is_held(a) { 0.0 } else { source - decay };
+        }
+    }
+}
+
+impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, K, E, Dm, D> {
+    /// dA/dt of the entropy variable with `Thermal::Entropy` (zero otherwise, and zero without
+    /// dissipation: the ideal equations conserve each particle's entropy). At fixed x, N and
+    /// entropy de = v^i dS_i (v = de/dS), and at fixed x, S and N de = T ds / Theta
+    /// (docs/equations.md, section 3.9), so with the ideal terms' share of de/dt - v^i dS_i/dt,
+    /// the gravity sources' (written by `primitives` into `out.entropy`) and the pressure's
+    /// P sqrt(-g) / N^2 dN/dt (eq. 19's dN/dt: the pair loop's pressure terms give exactly
+    /// this), taken out, what is left is the dissipation's heating T ds/dt / Theta;
+    /// dA/dt = (dA/du)_n T ds/dt. Self-gravity adds g_i to dS_i/dt and v^i g_i to de/dt, and
+    /// nothing here. Held particles and, with individual time steps, inactive ones get zero.
+    fn entropy_rates(&self, out: &mut State) {
+        if self.params.thermal != crate::Thermal::Entropy || !(Dm::VISCOSITY || Dm::CONDUCTIVITY) {
+            out.entropy.fill(0.0);
+            return;
+        }
+        let d = &self.derived;
+        for a in 0..self.len() {
+            if self.is_held(a) || (!self.active.is_empty() && !self.active[a]) {
+                out.entropy[a] = 0.0;
+                continue;
+            }
+            let v_ds: f64 = (0..3).map(|k| d.v_up[k][a] * out.s_dn[k][a]).sum();
+            let pressure = d.p[a] * d.sqrt_g[a] / (d.n_comp[a] * d.n_comp[a]) * d.dn_dt[a];
+            let heat = out.e[a] - v_ds - out.entropy[a] - pressure;
+            let per_heat = self.eos.entropy_per_heat(d.n[a]).unwrap_or(0.0);
+            out.entropy[a] = per_heat * d.theta[a] * heat;
         }
     }
 }

@@ -113,6 +113,8 @@ impl Signal {
 
     /// max |lambda_+-| along e, given gamma^ee, V.e and beta.e.
     #[inline(always)]
+    /// (With b_e + v.e, v the coordinate velocity, in place of b_e: max |lambda_+- - v.e|, the
+    /// speed relative to the particle, `DissipationParams::relative_signal`.)
     fn speed(ak3: f64, acs: f64, k1: f64, k2: f64, g_ee: f64, v_e: f64, b_e: f64) -> f64 {
         (ak3 * v_e - b_e).abs() + acs * (k1 * g_ee - k2 * v_e * v_e).max(0.0).sqrt()
     }
@@ -253,6 +255,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     ) {
         let inv_omega_a = 1.0 / ra[OMEGA];
         let alpha_u = self.params.dissipation.alpha_u;
+        // 1 with the relative signal speed (the coordinate velocity along e added to beta.e),
+        // 0 without: the default path's values are unchanged bit for bit.
+        let rel = if self.params.dissipation.relative_signal {
+            1.0
+        } else {
+            0.0
+        };
         // gamma^ij and beta^i of particle a, also the neighbours' on a flat metric (constant
         // components).
         let gamma_a: [f64; 6] = core::array::from_fn(|k| ra[GAMMA + k]);
@@ -325,7 +334,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                             } else {
                                 dot(&[ra[VEL], ra[VEL + 1], ra[VEL + 2]])
                             },
-                            b_e_a,
+                            b_e_a + rel * va_e,
                         );
                         let sig_b = Signal::speed(
                             rb[SIG_AK3][l],
@@ -338,7 +347,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                             } else {
                                 dot(&[rb[VEL][l], rb[VEL + 1][l], rb[VEL + 2][l]])
                             },
-                            b_e_b,
+                            b_e_b + rel * vb_e,
                         );
                         let alpha = 0.5 * (ra[ALPHA] + rb[ALPHA][l]);
                         let pi = alpha * sig_a.max(sig_b) * ds_e * inv_n_bar;

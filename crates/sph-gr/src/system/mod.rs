@@ -14,6 +14,7 @@ use std::marker::PhantomData;
 
 mod block;
 mod density;
+mod entropy;
 mod forces;
 mod lanes;
 mod layout;
@@ -239,8 +240,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
     }
 
-    /// The full right-hand side at time `t`: fills `out` with dx^i/dt, dS_i/dt, de/dt and
-    /// d alpha/dt, and `self.derived` with everything derived on the way.
+    /// The full right-hand side at time `t`: fills `out` with dx^i/dt, dS_i/dt, de/dt,
+    /// d alpha/dt and (with `Thermal::Entropy`) dA/dt, and `self.derived` with everything derived on the way.
     ///
     /// The passes must run in this order, each reading what the one before wrote:
     /// 1. [`Sph::density`] (`system/density.rs`): h and N, Omega, the candidate lists;
@@ -250,7 +251,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     ///    the matrices of the matrix-corrected gradients, when those are on (`corrected.rs`);
     /// 4. [`Sph::pair_forces`] (`system/forces.rs`), which *adds* the pair terms to `out`,
     ///    and the self-gravity force when it is on (`self_gravity.rs`), which adds its own;
-    /// 5. [`Sph::finish_rates`]: dx/dt and the viscosity switch's d alpha/dt.
+    /// 5. [`Sph::finish_rates`]: dx/dt, the viscosity switch's d alpha/dt, and the entropy's
+    ///    dA/dt (from what the passes before left in `out`).
     ///
     /// A caller composing the passes itself must keep the order: run in another, they give
     /// wrong rates without an error (the pair loop panics only for a missing slope pass).
@@ -258,6 +260,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The h-N iteration starts from the smoothing lengths predicted from the last call
     /// ([`Sph::predict_h`]); results depend on that guess only within `h_tol`.
     pub fn rhs(&mut self, t: f64, state: &State, out: &mut State) -> Result<(), SphError> {
+        if self.params.thermal == crate::Thermal::Entropy {
+            self.check_entropy_form()?;
+        }
         self.predict_h(t);
         self.density(state)?;
         self.density_time = t;

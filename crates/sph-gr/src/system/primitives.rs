@@ -50,7 +50,6 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         first: usize,
         block: &mut [Result<PrimOut, SphError>],
     ) {
-        let params = self.params.con2prim;
         let this = self;
         block.par_iter_mut().enumerate().for_each(|(i, slot)| {
             let a = first + i;
@@ -65,14 +64,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     s_dn: [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]],
                     e: state.e[a],
                 };
-                let guess = s.derived.p_guess[a];
-                let guess = if guess > 0.0 { Some(guess) } else { None };
-                let prim = con2prim(&s.eos, &cons, &m.split, guess, &params).map_err(|source| {
-                    SphError::Con2Prim {
+                let (prim, e_cons) = s
+                    .recover(&cons, state.entropy[a], &m.split, s.derived.p_guess[a])
+                    .map_err(|source| SphError::Con2Prim {
                         particle: a,
                         source,
-                    }
-                })?;
+                    })?;
                 // Gravity: (sqrt(-g) / 2N) T^{mu nu} d g_{mu nu} with
                 // T^{mu nu} = n h U^mu U^nu + P g^{mu nu}, U^mu = Theta (1, v^i), and
                 // sqrt(-g) n h Theta^2 / (2N) = h Theta / 2 since N = sqrt(-g) Theta n (eq. 11).
@@ -129,6 +126,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     cs,
                     v_char,
                     v_rel,
+                    e_cons,
                 })
             })();
         });
@@ -165,6 +163,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             d.u[a] = o.prim.u;
             d.p[a] = o.prim.p;
             d.p_guess[a] = o.prim.p;
+            d.e_cons[a] = o.e_cons;
             d.enthalpy[a] = o.prim.enthalpy;
             d.theta[a] = o.prim.theta;
             d.cs[a] = o.cs;
@@ -188,8 +187,45 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             }
             // eq. (39): de/dt gets -(sqrt(-g) / 2N) T^{mu nu} d_t g_{mu nu}.
             out.e[a] = -o.grav_t;
+            // The gravity sources' de/dt - v^i dS_i/dt (the explicit x and t dependence of e),
+            // which `finish_rates` takes out of the entropy's heating.
+            out.entropy[a] = if self.params.thermal == crate::Thermal::Entropy {
+                out.e[a] - (0..3).map(|k| o.prim.v_up[k] * o.grav[k]).sum::<f64>()
+            } else {
+                0.0
+            };
         }
         Ok(())
+    }
+}
+
+impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, K, E, Dm, D> {
+    /// con2prim in the parameters' thermal form: from (N, S_i, e), or from (N, S_i, A) with
+    /// `entropy` = A (then also the e the state implies; zero in the energy form). `p_guess`
+    /// is the last pressure (ignored unless positive).
+    #[inline]
+    pub(super) fn recover(
+        &self,
+        cons: &Conserved,
+        entropy: f64,
+        split: &grsph_metric::Split3p1,
+        p_guess: f64,
+    ) -> Result<(crate::con2prim::Primitive, f64), crate::con2prim::Con2PrimError> {
+        let params = &self.params.con2prim;
+        match self.params.thermal {
+            crate::Thermal::Energy => {
+                let guess = if p_guess > 0.0 { Some(p_guess) } else { None };
+                con2prim(&self.eos, cons, split, guess, params).map(|p| (p, 0.0))
+            }
+            crate::Thermal::Entropy => crate::con2prim::con2prim_entropy(
+                &self.eos,
+                cons.n_comp,
+                cons.s_dn,
+                entropy,
+                split,
+                params,
+            ),
+        }
     }
 }
 
@@ -243,7 +279,6 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             });
         }
         out.resize(n);
-        let params = self.params.con2prim;
         let this = &*self;
         let times = &this.density_times;
         let [x0, x1, x2] = &mut out.x;
@@ -272,10 +307,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     s_dn: [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]],
                     e: state.e[a],
                 };
-                let guess = d.p_guess[a];
-                let guess = if guess > 0.0 { Some(guess) } else { None };
-                match con2prim(&this.eos, &cons, &split, guess, &params) {
-                    Ok(prim) => {
+                match this.recover(&cons, state.entropy[a], &split, d.p_guess[a]) {
+                    Ok((prim, _)) => {
                         (*v0, *v1, *v2) = (prim.v_up[0], prim.v_up[1], prim.v_up[2]);
                         None
                     }
@@ -358,6 +391,7 @@ pub(super) struct PrimOut {
     cs: f64,
     v_char: f64,
     v_rel: f64,
+    e_cons: f64,
 }
 
 /// Characteristic coordinate speeds along direction xi (Banyuls et al. 1997; Font 2008,

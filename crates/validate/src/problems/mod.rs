@@ -66,6 +66,7 @@ pub(crate) fn all() -> Vec<Problem> {
         p("michel_gradients", false, michel::michel_gradients),
         p("michel_spin", false, michel::michel_spin),
         p("star_isolated", false, star::star_isolated),
+        p("tde", false, star::tde),
     ]
 }
 

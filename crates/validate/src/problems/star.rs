@@ -94,3 +94,176 @@ pub(super) fn star_isolated(ctx: &Ctx) -> Result<Section, String> {
     ));
     Ok(sec)
 }
+
+/// One tidal-disruption run of the validation: label, particles, spin, beta, sense.
+type TdeCase = (&'static str, usize, f64, f64, Sense);
+
+/// The runs: beta = 1 at two resolutions on a = 0.9 and at the coarser on Schwarzschild, and
+/// beta = 5 prograde and retrograde on a = 0.9.
+const TDE_CASES: [TdeCase; 5] = [
+    ("beta 1, a = 0.9", 2_000, 0.9, 1.0, Sense::Prograde),
+    ("beta 1, a = 0.9", 10_000, 0.9, 1.0, Sense::Prograde),
+    ("beta 1, a = 0", 2_000, 0.0, 1.0, Sense::Prograde),
+    ("beta 5, a = 0.9 prograde", 2_000, 0.9, 5.0, Sense::Prograde),
+    (
+        "beta 5, a = 0.9 retrograde",
+        2_000,
+        0.9,
+        5.0,
+        Sense::Retrograde,
+    ),
+];
+
+pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
+    let text = grsph::scenes::builtin("tde").ok_or("no built-in tde scene")?;
+    let base = Scene::from_toml(text, "tde.toml")
+        .map_err(|e| e.to_string())?
+        .into_scene();
+    let mut sec = Section {
+        title: "Tidal disruption of a polytrope by a 1e6 M_sun black hole: debris energies and \
+                fallback rate"
+            .into(),
+        ..Section::default()
+    };
+    let _ = writeln!(
+        sec.body,
+        "`scenes/tde.toml` (1 M_sun, 1 R_sun, n = 1.5, Gamma = 5/3; hole 1e6 M_sun; parabolic \
+         equatorial orbit from 3 r_t, r_t = 47.1 M; M6, SSP-RK3 at the relative Courant step, \
+         self-gravity at theta 0.5, viscosity with the switch at the relative signal speed, \
+         the entropy form of the thermal variable) to t = 1450 M, about one stellar dynamical \
+         time after the beta = 1 pericentre (t_p = 1116 M on a = 0.9). The debris's specific \
+         orbital energy is -u_t - 1 of each particle at the end; Delta E = M R_* / r_t^2 = \
+         2.12e-4; spread = sqrt(3) sigma_E / Delta E (1 for a flat dM/dE over +-Delta E); the \
+         fallback rate follows from dM/dE in bins of 0.1 Delta E by Kepler's third law \
+         (src/tde.rs), its peak is the largest bin's (so peak times are quantised by the \
+         bins), the late slope a least-squares fit beyond three peak times. Energy drift: the \
+         change of energy + gravitational_energy over the run in units of M Delta E. Wall and \
+         CPU time on 2 threads.\n\n| run | particles | steps | bound fraction | spread | \
+         peak (M_sun/yr) | peak (days after t_p) | late slope | energy drift / M Delta E | \
+         wall (s) | CPU (s) |\n|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let mut results = Vec::new();
+    for (k, &(label, count, spin, beta, sense)) in TDE_CASES.iter().enumerate() {
+        let mut scene = base.clone();
+        let SpacetimeSpec::KerrSchild { mass, spin: s } = &mut scene.spacetime else {
+            return Err("the built-in tde scene is not on Kerr-Schild".into());
+        };
+        *s = spin;
+        let mass = *mass;
+        let ParticlesSpec::Star {
+            count: c,
+            orbit: Some(o),
+            ..
+        } = &mut scene.particles
+        else {
+            return Err("the built-in tde scene is not a star on an orbit".into());
+        };
+        *c = count;
+        o.beta = beta;
+        o.sense = sense;
+        let name = format!("tde_{k}");
+        let out = run_scene(&ctx.runs, &name, &scene)?;
+        sec.wall += out.wall;
+        let spec = grsph::star::StarSpec::of(&scene)
+            .ok_or("not a star")?
+            .map_err(|e| e.to_string())?;
+        let orbit = spec.orbit.ok_or("no orbit")?;
+        let place =
+            grsph::star::Placement::new(&spec, &orbit, mass, spin).map_err(|e| e.to_string())?;
+        let metric = grsph_metric::KerrSchild::new(mass, spin).map_err(|e| e.to_string())?;
+        let s = &out.last;
+        let d = grsph::tde::Debris::of(
+            &metric,
+            s.time,
+            &s.x,
+            &s.v,
+            &s.nu,
+            mass,
+            spec.star.radius(),
+            place.tidal_radius,
+        );
+        let days = grsph::star::SECONDS_PER_SOLAR_MASS * spec.mass_unit / 86_400.0;
+        let per_year = 365.25 / days * spec.mass_unit;
+        let ((tp, rp), slope) = d.peak.unwrap_or(((f64::NAN, f64::NAN), f64::NAN));
+        let drift = energy_drift(&ctx.runs.join(&name).join("diagnostics.csv"))?
+            / (spec.star.mass() * d.delta_e);
+        let _ = writeln!(
+            sec.body,
+            "| {label} | {} | {} | {:.4} | {:.4} | {:.3} | {:.1} | {slope:.3} | {drift:.1e} | \
+             {:.0} | {:.0} |",
+            out.summary.particles,
+            out.summary.steps,
+            d.bound_fraction(),
+            d.spread,
+            rp * per_year,
+            tp * days,
+            out.wall,
+            out.cpu
+        );
+        results.push((d.spread, rp * per_year, slope));
+    }
+    let (fine, coarse, schw) = (results[1], results[0], results[2]);
+    let _ = writeln!(
+        sec.body,
+        "\nBetween 2,000 and 10,000 particles (a = 0.9, beta = 1) the spread changes by {:+.1}%, \
+         the peak rate by {:+.1}%, the slope by {:+.3}. Spin: at 2,000 particles the a = 0.9 \
+         run's spread is {:+.2}% and its peak rate {:+.1}% off the Schwarzschild run's \
+         (pericentre 47 M: relativistic corrections of order M / r_p = 2%). Not done yet: the \
+         issue's finer resolution of 1e5 particles, and the comparison of peak time and rate \
+         with Guillochon & Ramirez-Ruiz (2013), whose fitting formulae are not checked here.",
+        100.0 * (fine.0 / coarse.0 - 1.0),
+        100.0 * (fine.1 / coarse.1 - 1.0),
+        fine.2 - coarse.2,
+        100.0 * (coarse.0 / schw.0 - 1.0),
+        100.0 * (coarse.1 / schw.1 - 1.0),
+    );
+    sec.checks.push(Check::new(
+        "|spread - 1| at 10,000 particles, beta 1, a = 0.9",
+        (fine.0 - 1.0).abs(),
+        Cmp::AtMost,
+        0.2,
+        "issue 16: the energy spread against the frozen-in estimate Delta E within 20%",
+    ));
+    sec.checks.push(Check::new(
+        "|late slope + 5/3| at 10,000 particles, beta 1, a = 0.9",
+        (fine.2 + 5.0 / 3.0).abs(),
+        Cmp::AtMost,
+        0.1,
+        "issue 16: a flat dM/dE near E = 0 gives t^(-5/3) (Rees 1988; Phinney 1989)",
+    ));
+    Ok(sec)
+}
+
+/// The change of energy + gravitational_energy between the first and last rows of a run's
+/// diagnostics.csv.
+fn energy_drift(path: &std::path::Path) -> Result<f64, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or("empty diagnostics")?
+        .split(',')
+        .collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|c| *c == name)
+            .ok_or(format!("no column {name}"))
+    };
+    let (e, g) = (col("energy")?, col("gravitational_energy")?);
+    let total = |l: &str| -> Result<f64, String> {
+        let f: Vec<&str> = l.split(',').collect();
+        let num = |i: usize| {
+            f.get(i)
+                .and_then(|v| v.parse::<f64>().ok())
+                .ok_or("bad row")
+        };
+        Ok(num(e)? + num(g)?)
+    };
+    let rows: Vec<&str> = lines.collect();
+    let (first, last) = (
+        rows.first().ok_or("no rows")?,
+        rows.last().ok_or("no rows")?,
+    );
+    Ok(total(last)? - total(first)?)
+}
