@@ -7,23 +7,16 @@ use crate::common;
 
 #[test]
 fn the_entropy_form_carries_a_star_through_pericentre() {
-    use crate::issue_16_stars::{csv, opts, star_text};
+    use crate::issue_16_stars::{csv, opts, placement, star_text};
     use grsph::io::Scene;
     use grsph::run::run;
-    use grsph::star::{Placement, StarSpec};
     // 500 particles from 1.5 r_t (71 M) through pericentre (47 M) and 60 M beyond, SSP-RK3 at
     // the relative Courant step, no dissipation. The energy form fails here at the Courant
     // step (u at the surface, 1e-7 of e, is below RK3's first-stage error in e from r of
     // about 72 M on) and repeats nearly every step at dt / 2.
     let ks = "kind = \"kerr_schild\"\nmass = 1.0\nspin = 0.9";
     let orbit = "orbit = { beta = 1.0, start = 1.5 }";
-    let probe = star_text(500, 0.5, 1.0, 1.0, ks, orbit);
-    let scene = Scene::from_toml(&probe, "tde16.toml").unwrap();
-    let spec = StarSpec::of(&scene).unwrap().unwrap();
-    let grsph::io::scene::ParticlesSpec::Star { orbit: Some(o), .. } = &scene.particles else {
-        unreachable!("a star on an orbit")
-    };
-    let place = Placement::new(&spec, o, 1.0, 0.9).unwrap();
+    let (spec, place) = placement(&star_text(500, 0.5, 1.0, 1.0, ks, orbit));
     let end = place.time_to_pericentre + 60.0;
     let text = star_text(500, 0.5, end, end, ks, orbit)
         .replace(

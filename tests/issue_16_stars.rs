@@ -48,6 +48,17 @@ every = {every}
     )
 }
 
+/// The star and the start of its orbit in a star scene's text (a hole of mass 1, spin 0.9).
+pub(crate) fn placement(text: &str) -> (StarSpec, Placement) {
+    let scene = Scene::from_toml(text, "star16.toml").unwrap();
+    let spec = StarSpec::of(&scene).unwrap().unwrap();
+    let grsph::io::scene::ParticlesSpec::Star { orbit: Some(o), .. } = &scene.particles else {
+        unreachable!("a star on an orbit")
+    };
+    let place = Placement::new(&spec, o, 1.0, 0.9).unwrap();
+    (spec, place)
+}
+
 pub(crate) fn opts(dir: &std::path::Path, text: &str) -> RunOptions {
     RunOptions {
         out_dir: dir.to_path_buf(),
@@ -382,13 +393,7 @@ fn a_star_that_is_not_disrupted_follows_its_geodesic() {
     // of the centre.
     let ks = "kind = \"kerr_schild\"\nmass = 1.0\nspin = 0.9";
     let orbit = "orbit = { beta = 0.3, start = 5.0 }";
-    let probe = star_text(500, 1.0, 1.0, 1.0, ks, orbit);
-    let scene = Scene::from_toml(&probe, "b03.toml").unwrap();
-    let spec = StarSpec::of(&scene).unwrap().unwrap();
-    let grsph::io::scene::ParticlesSpec::Star { orbit: Some(o), .. } = &scene.particles else {
-        unreachable!("a star on an orbit")
-    };
-    let place = Placement::new(&spec, o, 1.0, 0.9).unwrap();
+    let (spec, place) = placement(&star_text(500, 1.0, 1.0, 1.0, ks, orbit));
     let end = place.time_to_pericentre + 200.0;
     let text = star_text(500, 1.0, end, end, ks, orbit);
     let scene = Scene::from_toml(&text, "b03.toml").unwrap();

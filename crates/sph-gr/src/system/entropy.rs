@@ -104,12 +104,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     }),
                 }
             })
-            .min_by_key(|e| match e {
-                SphError::Metric { particle, .. } | SphError::Con2Prim { particle, .. } => {
-                    *particle
-                }
-                _ => usize::MAX,
-            });
+            .min_by_key(failed_particle);
         failed.map_or(Ok(()), Err)
     }
 }

@@ -318,16 +318,20 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     }),
                 }
             })
-            .min_by_key(|e| match e {
-                SphError::Metric { particle, .. } | SphError::Con2Prim { particle, .. } => {
-                    *particle
-                }
-                _ => usize::MAX,
-            });
+            .min_by_key(failed_particle);
         match failed {
             Some(e) => Err(e),
             None => Ok(()),
         }
+    }
+}
+
+/// The particle a per-particle error names (usize::MAX for others): of several failures in a
+/// parallel pass the lowest-numbered one is reported, whatever the threads.
+pub(super) fn failed_particle(e: &SphError) -> usize {
+    match e {
+        SphError::Metric { particle, .. } | SphError::Con2Prim { particle, .. } => *particle,
+        _ => usize::MAX,
     }
 }
 
