@@ -331,6 +331,32 @@ fn bad_input_gets_a_clear_error_and_no_output() {
             "without effects.self_gravity",
         ],
     );
+    // The entropy form needs the ideal gas and the kernel-gradient forces; a relative
+    // viscous signal speed needs a viscosity.
+    rejects(
+        "entropy_matrix",
+        &tube(
+            "[spacetime]\nkind = \"minkowski\"",
+            "[effects]\nthermal = \"entropy\"\nforce_gradient = \"matrix\"",
+        ),
+        &["effects.thermal = entropy", "force_gradient"],
+    );
+    rejects(
+        "signal_without_viscosity",
+        &tube(
+            "[spacetime]\nkind = \"minkowski\"",
+            "[effects]\nviscosity = false\nconductivity = false\nsignal_speed = \"relative\"",
+        ),
+        &["effects.signal_speed = relative", "viscosity = false"],
+    );
+    rejects(
+        "thermal_unknown",
+        &tube(
+            "[spacetime]\nkind = \"minkowski\"",
+            "[effects]\nthermal = \"enthalpy\"",
+        ),
+        &["thermal", "enthalpy"],
+    );
     let horizon = r#"
 name = "plunge"
 dimension = 3

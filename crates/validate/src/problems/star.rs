@@ -218,14 +218,14 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
         100.0 * (coarse.1 / schw.1 - 1.0),
     );
     sec.checks.push(Check::new(
-        "|spread - 1| at 10,000 particles, beta 1, a = 0.9",
+        "abs(spread - 1) at 10,000 particles, beta 1, a = 0.9",
         (fine.0 - 1.0).abs(),
         Cmp::AtMost,
         0.2,
         "issue 16: the energy spread against the frozen-in estimate Delta E within 20%",
     ));
     sec.checks.push(Check::new(
-        "|late slope + 5/3| at 10,000 particles, beta 1, a = 0.9",
+        "abs(late slope + 5/3) at 10,000 particles, beta 1, a = 0.9",
         (fine.2 + 5.0 / 3.0).abs(),
         Cmp::AtMost,
         0.1,
