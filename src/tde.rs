@@ -324,7 +324,8 @@ pub const BINS_PER_DELTA_E: f64 = 10.0;
 pub struct Debris {
     /// The frozen-in spread Delta E = M R_* / r_t^2 (the energy unit of the bins).
     pub delta_e: f64,
-    /// dM/depsilon over +-`spectrum.range` Delta E in bins of 1 / BINS_PER_DELTA_E Delta E.
+    /// dM/depsilon over +-`spectrum.range` Delta E in bins of 1 / BINS_PER_DELTA_E Delta E
+    /// (or the width [`Debris::binned`] was given).
     pub spectrum: EnergySpectrum,
     /// The fallback rate (t - t_p, dM/dt) in code units ([`fallback`]).
     pub curve: Vec<(f64, f64)>,
@@ -352,6 +353,32 @@ impl Debris {
         star_radius: f64,
         tidal_radius: f64,
     ) -> Self {
+        Self::binned(
+            metric,
+            t,
+            x,
+            v,
+            nu,
+            hole_mass,
+            star_radius,
+            tidal_radius,
+            BINS_PER_DELTA_E,
+        )
+    }
+
+    /// As [`Debris::of`] with `bins_per_delta_e` bins per unit of Delta E.
+    #[allow(clippy::too_many_arguments)]
+    pub fn binned<M: Metric>(
+        metric: &M,
+        t: f64,
+        x: &[[f64; 3]],
+        v: &[[f64; 3]],
+        nu: &[f64],
+        hole_mass: f64,
+        star_radius: f64,
+        tidal_radius: f64,
+        bins_per_delta_e: f64,
+    ) -> Self {
         let eps: Vec<f64> = x
             .iter()
             .zip(v)
@@ -364,7 +391,7 @@ impl Debris {
             .fold(0.0f64, |m, e| m.max(e.abs()))
             / de;
         let range = DEBRIS_RANGE.max((reach * (1.0 + 1e-9)).ceil());
-        let bins = (2.0 * range * BINS_PER_DELTA_E).round() as usize;
+        let bins = (2.0 * range * bins_per_delta_e).round() as usize;
         let spectrum = spectrum(&eps, nu, de, range, bins);
         let curve = fallback(&spectrum, hole_mass);
         let (mut m0, mut m1, mut m2) = (0.0, 0.0, 0.0);

@@ -391,13 +391,27 @@ fn a_star_that_is_not_disrupted_follows_its_geodesic() {
     // momentum error of about 1e-3 of the self-gravity, whose sum is zero only up to it. Held
     // to R^2 / r_p (measured: 5.7e-5 M). The star stays bound: nearly all its mass within 2 R
     // of the centre.
+    follows_its_geodesic("orbit = { beta = 0.3, start = 5.0 }", "b03");
+}
+
+#[test]
+fn a_star_on_an_inclined_eccentric_orbit_follows_its_geodesic() {
+    // As above on an orbit 60 degrees out of the equatorial plane with e = 0.95 (apocentre
+    // 39 r_p), started on the geodesic integrated back from pericentre (E = -u_t < 1,
+    // Carter's Q > 0): the same bounds hold.
+    follows_its_geodesic(
+        "orbit = { beta = 0.3, start = 5.0, inclination = 60.0, eccentricity = 0.95 }",
+        "b03i",
+    );
+}
+
+fn follows_its_geodesic(orbit: &str, name: &str) {
     let ks = "kind = \"kerr_schild\"\nmass = 1.0\nspin = 0.9";
-    let orbit = "orbit = { beta = 0.3, start = 5.0 }";
     let (spec, place) = placement(&star_text(500, 1.0, 1.0, 1.0, ks, orbit));
     let end = place.time_to_pericentre + 200.0;
     let text = star_text(500, 1.0, end, end, ks, orbit);
-    let scene = Scene::from_toml(&text, "b03.toml").unwrap();
-    let dir = common::tmp("star16-b03");
+    let scene = Scene::from_toml(&text, &format!("{name}.toml")).unwrap();
+    let dir = common::tmp(&format!("star16-{name}"));
     run(&scene, &opts(&dir, &text)).unwrap();
     let star = Snapshot::read(&dir.join("snapshot_00001.h5")).unwrap();
     let m: f64 = star.nu.iter().sum();
@@ -427,7 +441,7 @@ every = {end}
         place.x, place.u_dn
     );
     let dscene = Scene::from_toml(&dust, "b03dust.toml").unwrap();
-    let ddir = common::tmp("star16-b03-dust");
+    let ddir = common::tmp(&format!("star16-{name}-dust"));
     run(&dscene, &opts(&ddir, &dust)).unwrap();
     let geo = Snapshot::read(&ddir.join("snapshot_00001.h5")).unwrap();
     assert!((geo.time - star.time).abs() < 1e-9 * end);
@@ -437,7 +451,7 @@ every = {end}
         .sqrt();
     let r = spec.star.radius();
     eprintln!(
-        "beta 0.3: centre of mass {cm:?}, geodesic {:?}: {off:.3e} M = {:.2e} R apart at t = {}",
+        "{name}: centre of mass {cm:?}, geodesic {:?}: {off:.3e} M = {:.2e} R apart at t = {}",
         geo.x[0],
         off / r,
         star.time
@@ -457,4 +471,72 @@ every = {end}
         "{:.4} of the mass within 2 R",
         inside / m
     );
+}
+
+#[test]
+fn an_accretion_radius_removes_and_records_what_crosses_it() {
+    // The accretion radius through the star's centre at the start (Boyer-Lindquist r of the
+    // centre of mass): the inner half of the star is removed after the first step, its baryon
+    // number recorded, and no particle inside the radius is left. The star falls in at
+    // 0.08 c, so by t = 1 another sixth of its radius has crossed (run on, the last few
+    // particles lose their neighbours and the density iteration stops the run: see the note
+    // of issue 16).
+    let ks = "kind = \"kerr_schild\"\nmass = 1.0\nspin = 0.9";
+    let probe = star_text(300, 0.0, 1.0, 1.0, ks, "orbit = { beta = 1.0 }");
+    let (_, place) = placement(&probe);
+    let r_acc = KerrSchild::new(1.0, 0.9)
+        .unwrap()
+        .radial_coordinate(&place.x);
+    let orbit = format!("orbit = {{ beta = 1.0, accretion_radius = {r_acc} }}");
+    let text = star_text(300, 0.0, 1.0, 1.0, ks, &orbit);
+    let scene = Scene::from_toml(&text, "acc16.toml").unwrap();
+    let dir = common::tmp("star16-acc");
+    run(&scene, &opts(&dir, &text)).unwrap();
+    let (h, rows) = csv(&dir.join("diagnostics.csv"));
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let (b, acc) = (col("baryons"), col("accreted_baryons"));
+    let total = rows[0][b] + rows[0][acc];
+    for r in &rows {
+        // Removal moves baryons from one column to the other: exact up to the sums' rounding.
+        assert!(((r[b] + r[acc]) / total - 1.0).abs() < 1e-13, "{r:?}");
+    }
+    let last = rows.last().unwrap();
+    let fraction = last[acc] / total;
+    assert!(
+        // Half at the first removal, then what the fall through the radius adds by t = 1
+        // (measured: 0.57, then 0.71).
+        fraction > 0.4 && fraction < 0.9,
+        "{fraction} of the star accreted"
+    );
+    let snap = Snapshot::read(&dir.join("snapshot_00001.h5")).unwrap();
+    let ks = KerrSchild::new(1.0, 0.9).unwrap();
+    let nu: f64 = snap.nu.iter().sum();
+    assert!((nu / last[b] - 1.0).abs() < 1e-13);
+    // What is left lies outside the radius, up to what moved in since the last removal (one
+    // step at below twice the star's bulk speed, 0.1 c).
+    let dt_max = rows.iter().map(|r| r[col("dt")]).fold(0.0, f64::max);
+    let least = (0..snap.len())
+        .map(|a| ks.radial_coordinate(&snap.x[a]))
+        .fold(f64::INFINITY, f64::min);
+    assert!(least > r_acc - 0.2 * dt_max, "{least} against {r_acc}");
+    // Refused inside the horizon, naming the key.
+    let bad = star_text(
+        300,
+        0.0,
+        1.0,
+        1.0,
+        ks_text(),
+        "orbit = { beta = 1.0, accretion_radius = 1.2 }",
+    );
+    let err = Scene::from_toml(&bad, "acc-bad.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("particles.orbit.accretion_radius") && err.contains("1.2"),
+        "{err}"
+    );
+}
+
+fn ks_text() -> &'static str {
+    "kind = \"kerr_schild\"\nmass = 1.0\nspin = 0.9"
 }

@@ -357,6 +357,29 @@ fn bad_input_gets_a_clear_error_and_no_output() {
         ),
         &["thermal", "enthalpy"],
     );
+    // A star's orbit: the inclination in [0, 90] degrees (the sense is its own key), the
+    // eccentricity in (0, 1].
+    let star = |orbit: &str| {
+        format!(
+            "name = \"orbit\"\ndimension = 3\nend_time = 1.0\n[spacetime]\nkind = \"kerr_schild\"\n\
+             mass = 1.0\nspin = 0.9\n[eos]\nkind = \"ideal_gas\"\ngamma = 1.6666666666666667\n\
+             [particles]\nkind = \"star\"\nmass = 1.0\nradius = 1.0\nindex = 1.5\ncount = 100\n\
+             mass_unit = 1e6\norbit = {orbit}\n[effects]\nself_gravity = true\n"
+        )
+    };
+    rejects(
+        "orbit_ranges",
+        &star("{ beta = 1.0, inclination = 120.0, eccentricity = 1.5 }"),
+        &[
+            "particles.orbit.inclination = 120",
+            "particles.orbit.eccentricity = 1.5",
+        ],
+    );
+    rejects(
+        "orbit_circular",
+        &star("{ beta = 1.0, eccentricity = 0.0 }"),
+        &["particles.orbit.eccentricity = 0", "(0, 1]"],
+    );
     let horizon = r#"
 name = "plunge"
 dimension = 3

@@ -194,13 +194,15 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
                 eprintln!(
                     "grsph: star orbit: tidal radius {:.4} M, pericentre {:.4} M reached at t = \
                      {:.2} (the centre of mass's geodesic), start at {:?} with u_i = {:?} \
-                     (u_t = -1, u_phi = {:.6})",
+                     (E = -u_t = {:.9}, L_z = u_phi = {:.6}, Carter's Q = {:.6})",
                     p.tidal_radius,
                     p.pericentre,
                     t0 + p.time_to_pericentre,
                     p.x,
                     p.u_dn,
-                    p.angular_momentum
+                    p.energy,
+                    p.angular_momentum,
+                    p.carter
                 );
             }
             let spacing = (relaxed.nu / spec.star.central_density()).cbrt();
@@ -274,6 +276,21 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
         },
         ..BlockMemory::default()
     });
+    // A star's accretion radius, from the scene it was started with on a restart (whose
+    // account the checkpoint carries).
+    let star_scene = match &scene.particles {
+        ParticlesSpec::FromSnapshot { .. } => original.as_ref(),
+        _ => Some(scene),
+    };
+    let accretion = star_scene
+        .and_then(|s| match &s.particles {
+            ParticlesSpec::Star { orbit: Some(o), .. } => o.accretion_radius,
+            _ => None,
+        })
+        .map(|radius| Accretion {
+            radius,
+            budget: start.budget.unwrap_or_default(),
+        });
     let mut sim = FluidSim {
         sys,
         scene,
@@ -281,6 +298,7 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
         leapfrog: LeapfrogMemory::default(),
         replay_from: start.leapfrog,
         block,
+        accretion,
     };
     let summary = time_loop(scene, opts, passes, from, &mut sim, &mut st);
     // A star on an orbit: the debris's energies and fallback rate at the end.
@@ -419,6 +437,52 @@ struct FluidSim<'s, M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D:
     replay_from: Option<grsph_io::LeapfrogReplay>,
     /// Individual time steps (`integrator.time_bins` > 0).
     block: Option<BlockMemory>,
+    /// A star's accretion radius (`particles.orbit.accretion_radius`) and what crossed it.
+    accretion: Option<Accretion>,
+}
+
+/// Particles inside a Boyer-Lindquist radius are removed between steps, their baryon number,
+/// energy and angular momentum recorded.
+struct Accretion {
+    radius: f64,
+    budget: grsph_io::BoundaryBudget,
+}
+
+impl Accretion {
+    /// Removes the particles inside the radius; true if there were any.
+    fn apply<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>(
+        &mut self,
+        sys: &mut Sph<M, K, E, Dm, D>,
+        st: &mut State,
+        ids: &mut Vec<u64>,
+        nu: &mut Vec<f64>,
+    ) -> Result<bool, RunError> {
+        let n = st.len();
+        let pos = |a: usize| [st.x[0][a], st.x[1][a], st.x[2][a]];
+        let keep: Vec<bool> = (0..n)
+            .map(|a| sys.metric.radial_coordinate(&pos(a)) >= self.radius)
+            .collect();
+        if keep.iter().all(|&k| k) {
+            return Ok(false);
+        }
+        for a in (0..n).filter(|&a| !keep[a]) {
+            let s = [st.s_dn[0][a], st.s_dn[1][a], st.s_dn[2][a]];
+            self.budget.accreted.add(nu[a], st.e[a], pos(a), s);
+        }
+        sys.edit_particles(st, &keep, &State::zeros(0), &[], &[])
+            .map_err(|e| RunError::Setup(e.to_string()))?;
+        let mut w = 0;
+        for a in 0..n {
+            if keep[a] {
+                ids[w] = ids[a];
+                nu[w] = nu[a];
+                w += 1;
+            }
+        }
+        ids.truncate(w);
+        nu.truncate(w);
+        Ok(true)
+    }
 }
 
 /// The one-evaluation leapfrog's memory between steps.
@@ -666,9 +730,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
     }
 
     fn budget(&self) -> Option<grsph_io::BoundaryBudget> {
-        self.inflow
-            .as_ref()
-            .map(crate::michel::MichelInflow::budget)
+        match (&self.inflow, &self.accretion) {
+            (Some(b), _) => Some(b.budget()),
+            (None, Some(acc)) => Some(acc.budget),
+            (None, None) => None,
+        }
     }
 
     fn boundary(
@@ -691,6 +757,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
             }
             None => Changed::Nothing,
         };
+        if let Some(acc) = &mut self.accretion
+            && acc.apply(&mut self.sys, st, ids, nu)?
+        {
+            changed = Changed::Count;
+        }
         // Keyed on the step number (not on the lists' history) so that a run restarted
         // from a checkpoint reorders on the same steps and stays bitwise identical.
         if step_no.is_multiple_of(REORDER_EVERY) {

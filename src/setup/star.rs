@@ -1,5 +1,5 @@
 //! `particles.kind = "star"`: a polytropic star built from its Lane-Emden solution, relaxed in
-//! isolation, and placed at rest or on a parabolic orbit about the black hole.
+//! isolation, and placed at rest or on an orbit about the black hole.
 //!
 //! **Units.** The scene gives the star's mass in solar masses and its radius in solar radii;
 //! the code works in G = c = 1 with `mass_unit` solar masses as the unit of mass, so the unit
@@ -23,7 +23,12 @@
 //! orbit of pericentre r_p = r_t / beta: covariant u_t = -1, u_phi = L with R(r_p) = 0 for
 //! R(r) = (E (r^2 + a^2) - a L)^2 - Delta (r^2 + (L - a E)^2) (Boyer-Lindquist r, the
 //! Kerr-Schild r), and u_r from the normalisation at the start radius, on the incoming
-//! branch. The relaxed layout is mapped into the hole's frame by x = x_cm + Q^(-1/2) x_rel with
+//! branch. Other orbits (`orbit.eccentricity` < 1, `orbit.inclination` > 0) take their
+//! constants E = -u_t, L_z = u_phi = L cos i and Carter's Q = L^2 sin^2 i from the turning
+//! points (R(r_p) = 0, and R(r_a) = 0 at the apocentre r_a = r_p (1 + e) / (1 - e) of a bound
+//! orbit), put the pericentre on the equatorial plane (Boyer-Lindquist phi = 0, the star
+//! moving towards +z), and integrate the geodesic back to the start radius
+//! ([`Placement::integrated`]). The relaxed layout is mapped into the hole's frame by x = x_cm + Q^(-1/2) x_rel with
 //! Q_ij = gamma_ij + u_i u_j at the centre of mass (the fluid's rest-frame metric on the
 //! slice), so that proper rest-frame separations, and with them the rest densities, are the
 //! relaxed ones (this mapping is derived here); every particle moves with the centre of mass's
@@ -523,15 +528,20 @@ pub struct Placement {
     pub x: [f64; 3],
     /// Its covariant spatial 4-velocity u_i (u_t = -1).
     pub u_dn: [f64; 3],
-    /// Specific angular momentum u_phi.
+    /// Specific angular momentum about the spin axis, u_phi = L_z.
     pub angular_momentum: f64,
+    /// Specific energy -u_t (1 on a parabolic orbit).
+    pub energy: f64,
+    /// Carter's constant Q per unit mass squared (0 in the equatorial plane).
+    pub carter: f64,
     /// The Kerr-Schild coordinate time from the start to the pericentre passage of the
     /// centre of mass's geodesic.
     pub time_to_pericentre: f64,
 }
 
 impl Placement {
-    /// The start of a parabolic equatorial orbit (module text).
+    /// The start of the orbit: in closed form for a parabolic equatorial orbit (module text),
+    /// else from its geodesic integrated back from pericentre ([`Placement::integrated`]).
     pub fn new(
         spec: &StarSpec,
         orbit: &StarOrbitSpec,
@@ -549,6 +559,12 @@ impl Placement {
         // The marginally bound orbit (Bardeen, Press & Teukolsky 1972; their equatorial
         // circular-orbit formulae, equation number not checked here), a signed by
         // the sense: a parabolic orbit with a pericentre inside it plunges.
+        // The defaults exactly (the closed form holds for them alone).
+        #[allow(clippy::float_cmp)]
+        let general = orbit.inclination != 0.0 || orbit.eccentricity != 1.0;
+        if general {
+            return Self::integrated(orbit, mass, spin, rt, rp, r0);
+        }
         let a = sign * spin;
         let r_mb = 2.0 * mass - a + 2.0 * (mass * (mass - a)).sqrt();
         if !(rp > r_mb) {
@@ -596,6 +612,8 @@ impl Placement {
             x,
             u_dn: [f64::NAN; 3],
             angular_momentum: l,
+            energy: 1.0,
+            carter: 0.0,
             time_to_pericentre: time_to_pericentre(mass, spin, l, r0, rp),
         }
         .with_radial(&metric, dr, dphi))
@@ -640,6 +658,268 @@ impl Placement {
         let ur = if inward(r1) < inward(r2) { r1 } else { r2 };
         self.u_dn = core::array::from_fn(|i| ur * dr[i] + q[i]);
         self
+    }
+}
+
+impl Placement {
+    /// The start of any orbit of the scene's family (parabolic or eccentric, equatorial or
+    /// inclined): its constants E, L_z, Q from the turning points ([`orbit_constants`]), the
+    /// 4-velocity at pericentre, placed on the equatorial plane at Boyer-Lindquist phi = 0 and
+    /// moving towards +z, and the geodesic integrated back in proper time on the Kerr-Schild
+    /// metric (classical RK4, steps of 2e-3 r^(3/2) / sqrt(M)) to the start radius r0 on the
+    /// incoming branch. The time to pericentre is the Kerr-Schild time this takes.
+    pub fn integrated(
+        orbit: &StarOrbitSpec,
+        mass: f64,
+        spin: f64,
+        rt: f64,
+        rp: f64,
+        r0: f64,
+    ) -> Result<Self, RunError> {
+        let sign = match orbit.sense {
+            Sense::Prograde => 1.0,
+            Sense::Retrograde => -1.0,
+        };
+        let cos_i = sign * orbit.inclination.to_radians().cos();
+        let ecc = orbit.eccentricity;
+        if ecc < 1.0 {
+            let ra = rp * (1.0 + ecc) / (1.0 - ecc);
+            if !(r0 <= ra) {
+                return Err(RunError::Setup(format!(
+                    "particles.orbit.start = {}: the start r = {r0:.4} M lies beyond the \
+                     apocentre r_a = r_p (1 + e) / (1 - e) = {ra:.4} M of the orbit with \
+                     eccentricity {ecc}",
+                    orbit.start
+                )));
+            }
+        }
+        let c = orbit_constants(mass, spin, rp, ecc, cos_i).map_err(|why| {
+            RunError::Setup(format!(
+                "particles.orbit (beta {}, eccentricity {ecc}, inclination {} degrees, {:?}): \
+                 {why}",
+                orbit.beta, orbit.inclination, orbit.sense
+            ))
+        })?;
+        // The radial potential must be positive from just outside r_p to r0: r_p a simple
+        // turning point reached from outside, no other turning point on the way in.
+        let samples = 2000;
+        for k in 1..=samples {
+            let r = rp + (r0 - rp) * (f64::from(k) / f64::from(samples)).powi(2);
+            if !(radial_potential(mass, spin, c.energy, c.lz, c.q, r) > 0.0) {
+                return Err(RunError::Setup(format!(
+                    "particles.orbit (beta {}, eccentricity {ecc}, inclination {} degrees): the \
+                     geodesic through the pericentre r_p = {rp:.4} M has a turning point at r = \
+                     {r:.4} M before the start r0 = {r0:.4} M: the star would not arrive from \
+                     r0 (a pericentre inside the orbit family's plunge radius)",
+                    orbit.beta, orbit.inclination
+                )));
+            }
+        }
+        let metric = grsph_metric::KerrSchild::new(mass, spin)
+            .map_err(|e| RunError::Setup(e.to_string()))?;
+        // Pericentre at Boyer-Lindquist (r_p, pi/2, 0): Kerr-Schild x + i y = (r + i a) e^(i phi)
+        // sin(theta), z = r cos(theta). There d r / d x^i = (x, y, 0) / r, u_phi = x u_y - y u_x,
+        // u_theta = -r u_z (d x^i / d theta = (0, 0, -r)); u^r = 0.
+        let xp = [rp, spin, 0.0];
+        let ev = [0.0, xp[0], xp[1], xp[2]];
+        let g_up = metric.g_up(&ev);
+        let dr = [xp[0] / rp, xp[1] / rp, 0.0];
+        // u^r = dr_i (g^{i t} u_t + g^{i j} u_j) = 0 with u_t = -E: row . (u_x, u_y) = rhs
+        // (u_z's coefficient dr_i g^{i z} vanishes by reflection symmetry; kept anyway).
+        let uz = c.q.sqrt() / rp;
+        let row: [f64; 3] =
+            core::array::from_fn(|j| (0..3).map(|i| dr[i] * g_up[i + 1][j + 1]).sum());
+        let rhs = (0..3).map(|i| dr[i] * g_up[i + 1][0]).sum::<f64>() * c.energy - row[2] * uz;
+        // -a u_x + r_p u_y = L_z and row[0] u_x + row[1] u_y = rhs.
+        let det = -spin * row[1] - rp * row[0];
+        let ux = (c.lz * row[1] - rp * rhs) / det;
+        let uy = (-spin * rhs - row[0] * c.lz) / det;
+        let u_dn = [-c.energy, ux, uy, uz];
+        let u_up: [f64; 4] = core::array::from_fn(|m| (0..4).map(|n| g_up[m][n] * u_dn[n]).sum());
+        let norm: f64 = (0..4).map(|m| u_up[m] * u_dn[m]).sum();
+        if !((norm + 1.0).abs() < 1e-9) {
+            return Err(RunError::Setup(format!(
+                "particles.orbit: the pericentre 4-velocity's norm is {norm} instead of -1 \
+                 (E = {}, L_z = {}, Q = {})",
+                c.energy, c.lz, c.q
+            )));
+        }
+        let (x0, u0) = integrate_back(&metric, [0.0, xp[0], xp[1], xp[2]], u_up, r0);
+        let g_dn = metric.g_dn(&x0);
+        let u_dn0: [f64; 4] = core::array::from_fn(|m| (0..4).map(|n| g_dn[m][n] * u0[n]).sum());
+        Ok(Self {
+            tidal_radius: rt,
+            pericentre: rp,
+            x: [x0[1], x0[2], x0[3]],
+            u_dn: [u_dn0[1], u_dn0[2], u_dn0[3]],
+            angular_momentum: c.lz,
+            energy: c.energy,
+            carter: c.q,
+            time_to_pericentre: -x0[0],
+        })
+    }
+}
+
+/// Constants of a Kerr geodesic (per unit rest mass).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrbitConstants {
+    /// E = -u_t.
+    pub energy: f64,
+    /// L_z = u_phi.
+    pub lz: f64,
+    /// Carter's constant Q.
+    pub q: f64,
+}
+
+/// The Boyer-Lindquist radial potential R(r) = (E (r^2 + a^2) - a L_z)^2 - Delta (r^2 +
+/// (L_z - a E)^2 + Q) of Carter's equations, (Sigma dr / dtau)^2 = R (Carter 1968).
+pub fn radial_potential(m: f64, a: f64, e: f64, lz: f64, q: f64, r: f64) -> f64 {
+    let delta = r * r - 2.0 * m * r + a * a;
+    (e * (r * r + a * a) - a * lz).powi(2) - delta * (r * r + (lz - a * e).powi(2) + q)
+}
+
+/// L > 0 with R(r_p) = 0 at energy `e` for L_z = L cos i, Q = L^2 sin^2 i: R(r_p) = A L^2 +
+/// B L + C with A = a^2 cos^2 i - Delta, B = -2 a cos i (P - Delta E), C = P^2 - Delta (r_p^2 +
+/// a^2 E^2), P = E (r_p^2 + a^2) (derived here from R). Outside the horizon A < 0; a positive
+/// root exists while C > 0.
+fn pericentre_l(m: f64, a: f64, e: f64, cos_i: f64, rp: f64) -> Option<f64> {
+    let delta = rp * rp - 2.0 * m * rp + a * a;
+    let p = e * (rp * rp + a * a);
+    let qa = a * a * cos_i * cos_i - delta;
+    let qb = -2.0 * a * cos_i * (p - delta * e);
+    let qc = p * p - delta * (rp * rp + a * a * e * e);
+    let disc = qb * qb - 4.0 * qa * qc;
+    if !(qa < 0.0 && disc >= 0.0) {
+        return None;
+    }
+    let l = [
+        (-qb + disc.sqrt()) / (2.0 * qa),
+        (-qb - disc.sqrt()) / (2.0 * qa),
+    ]
+    .into_iter()
+    .fold(f64::NAN, f64::max);
+    (l > 0.0).then_some(l)
+}
+
+/// The constants of the geodesic with pericentre `rp`, eccentricity `ecc` (1: parabolic,
+/// E = 1; else the apocentre r_a = r_p (1 + e) / (1 - e) is the second root of R, E found by
+/// bisection) and cos i = `cos_i` (signed: negative is retrograde), with L_z = L cos i and
+/// Q = L^2 sin^2 i.
+pub fn orbit_constants(
+    m: f64,
+    a: f64,
+    rp: f64,
+    ecc: f64,
+    cos_i: f64,
+) -> Result<OrbitConstants, String> {
+    let sin2 = (1.0 - cos_i * cos_i).max(0.0);
+    let of = |e: f64, l: f64| OrbitConstants {
+        energy: e,
+        lz: l * cos_i,
+        q: l * l * sin2,
+    };
+    let none = || format!("no orbit has its pericentre at r_p = {rp:.4} M");
+    if ecc >= 1.0 {
+        return pericentre_l(m, a, 1.0, cos_i, rp)
+            .map(|l| of(1.0, l))
+            .ok_or_else(none);
+    }
+    let ra = rp * (1.0 + ecc) / (1.0 - ecc);
+    // f(E) = R(r_a) on the family through r_p: positive at E = 1 (the parabolic orbit has no
+    // apocentre), negative at low enough E. The Newtonian energy -M (1 - e) / (2 r_p) sets the
+    // scale of the bracket.
+    let f = |e: f64| {
+        pericentre_l(m, a, e, cos_i, rp).map(|l| {
+            let c = of(e, l);
+            radial_potential(m, a, e, c.lz, c.q, ra)
+        })
+    };
+    let (mut hi, mut lo) = (1.0, f64::NAN);
+    let scale = m * (1.0 - ecc) / (2.0 * rp);
+    for k in 1..=60 {
+        let e = 1.0 - scale * 1.25f64.powi(k - 1);
+        if e <= 0.0 {
+            break;
+        }
+        match f(e) {
+            Some(v) if v > 0.0 => hi = e,
+            Some(_) => {
+                lo = e;
+                break;
+            }
+            None => break,
+        }
+    }
+    if lo.is_nan() {
+        return Err(format!(
+            "no bound orbit has its turning points at r_p = {rp:.4} M and r_a = {ra:.4} M"
+        ));
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        match f(mid) {
+            Some(v) if v > 0.0 => hi = mid,
+            _ => lo = mid,
+        }
+    }
+    let e = 0.5 * (lo + hi);
+    pericentre_l(m, a, e, cos_i, rp)
+        .map(|l| of(e, l))
+        .ok_or_else(none)
+}
+
+/// Integrates the geodesic through event `x` with 4-velocity `u` (contravariant) back in proper
+/// time until its Boyer-Lindquist radius reaches `r0` (classical RK4, steps of
+/// 2e-3 r^(3/2) / sqrt(M), the last one cut by bisection to land on r0): the event and
+/// 4-velocity there.
+fn integrate_back(
+    metric: &grsph_metric::KerrSchild,
+    x: [f64; 4],
+    u: [f64; 4],
+    r0: f64,
+) -> ([f64; 4], [f64; 4]) {
+    let m = metric.mass();
+    let rk4 = |x: &[f64; 4], u: &[f64; 4], h: f64| -> ([f64; 4], [f64; 4]) {
+        let f = |x: &[f64; 4], u: &[f64; 4]| (*u, metric.geodesic_acceleration(x, u));
+        let add = |a: &[f64; 4], b: &[f64; 4], s: f64| -> [f64; 4] {
+            core::array::from_fn(|i| a[i] + s * b[i])
+        };
+        let (k1x, k1u) = f(x, u);
+        let (k2x, k2u) = f(&add(x, &k1x, h / 2.0), &add(u, &k1u, h / 2.0));
+        let (k3x, k3u) = f(&add(x, &k2x, h / 2.0), &add(u, &k2u, h / 2.0));
+        let (k4x, k4u) = f(&add(x, &k3x, h), &add(u, &k3u, h));
+        (
+            core::array::from_fn(|i| {
+                x[i] + h / 6.0 * (k1x[i] + 2.0 * k2x[i] + 2.0 * k3x[i] + k4x[i])
+            }),
+            core::array::from_fn(|i| {
+                u[i] + h / 6.0 * (k1u[i] + 2.0 * k2u[i] + 2.0 * k3u[i] + k4u[i])
+            }),
+        )
+    };
+    let radius = |x: &[f64; 4]| metric.radial_coordinate(&[x[1], x[2], x[3]]);
+    let (mut x, mut u) = (x, u);
+    loop {
+        let h = -2e-3 * radius(&x).powf(1.5) / m.sqrt();
+        let (xn, un) = rk4(&x, &u, h);
+        if radius(&xn) < r0 {
+            (x, u) = (xn, un);
+            continue;
+        }
+        // The crossing lies within this step: bisect its length.
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if radius(&rk4(&x, &u, mid * h).0) < r0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        return rk4(&x, &u, hi * h);
     }
 }
 
@@ -743,5 +1023,240 @@ mod tests {
             // Bisection to round-off of the enclosed mass, which is interpolated to ~1e-10.
             assert!((star.mass_within(r) - f).abs() < 1e-9, "{f}: {r}");
         }
+    }
+
+    fn orbit(beta: f64, sense: Sense, inclination: f64, eccentricity: f64) -> StarOrbitSpec {
+        StarOrbitSpec {
+            beta,
+            start: 3.0,
+            sense,
+            inclination,
+            eccentricity,
+            accretion_radius: None,
+        }
+    }
+
+    /// The constants at the start event of a placement: (-u_t, u_phi, Carter's Q), from its
+    /// position and u_i alone (Boyer-Lindquist theta = acos(z / r), phi = atan2(y, x) -
+    /// atan2(a, r), p_theta = u_i dx^i / dtheta).
+    fn constants_at_start(p: &Placement, m: f64, a: f64) -> (f64, f64, f64) {
+        let ks = grsph_metric::KerrSchild::new(m, a).unwrap();
+        let ev = [0.0, p.x[0], p.x[1], p.x[2]];
+        let g_up = ks.g_up(&ev);
+        // u_t from the normalisation: g^tt u_t^2 + 2 g^ti u_t u_i + g^ij u_i u_j = -1.
+        let u = p.u_dn;
+        let qa = g_up[0][0];
+        let qb = 2.0 * (0..3).map(|i| g_up[0][i + 1] * u[i]).sum::<f64>();
+        let qc = 1.0
+            + (0..3)
+                .map(|i| {
+                    (0..3)
+                        .map(|j| g_up[i + 1][j + 1] * u[i] * u[j])
+                        .sum::<f64>()
+                })
+                .sum::<f64>();
+        // Future-directed: u^t > 0, the root with u_t < 0.
+        let disc = (qb * qb - 4.0 * qa * qc).sqrt();
+        let ut = [(-qb + disc) / (2.0 * qa), (-qb - disc) / (2.0 * qa)]
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        let [x, y, z] = p.x;
+        let r = ks.radial_coordinate(&p.x);
+        let th = (z / r).acos();
+        let ph = y.atan2(x) - a.atan2(r);
+        let dth = [
+            (r * ph.cos() - a * ph.sin()) * th.cos(),
+            (r * ph.sin() + a * ph.cos()) * th.cos(),
+            -r * th.sin(),
+        ];
+        let p_th: f64 = (0..3).map(|i| u[i] * dth[i]).sum();
+        let lz = x * u[1] - y * u[0];
+        let e = -ut;
+        let q =
+            p_th * p_th + th.cos().powi(2) * (a * a * (1.0 - e * e) + lz * lz / th.sin().powi(2));
+        (e, lz, q)
+    }
+
+    #[test]
+    fn the_integrated_start_of_an_equatorial_parabolic_orbit_is_the_closed_form_one() {
+        // beta 1 (r_p = 47.1 M) and beta 5 (9.4 M) about a = 0.9, both senses.
+        let (m, a, rt) = (1.0, 0.9, 47.1);
+        for beta in [1.0, 5.0] {
+            for sense in [Sense::Prograde, Sense::Retrograde] {
+                let o = orbit(beta, sense, 0.0, 1.0);
+                let (rp, r0) = (rt / beta, 3.0 * rt);
+                let spec_l = pericentre_l(
+                    m,
+                    a,
+                    1.0,
+                    if sense == Sense::Prograde { 1.0 } else { -1.0 },
+                    rp,
+                )
+                .unwrap();
+                let closed = {
+                    let mut p = Placement {
+                        tidal_radius: rt,
+                        pericentre: rp,
+                        x: [(r0 * r0 + a * a).sqrt(), 0.0, 0.0],
+                        u_dn: [f64::NAN; 3],
+                        angular_momentum: spec_l
+                            * if sense == Sense::Prograde { 1.0 } else { -1.0 },
+                        energy: 1.0,
+                        carter: 0.0,
+                        time_to_pericentre: 0.0,
+                    };
+                    p.time_to_pericentre = time_to_pericentre(m, a, p.angular_momentum, r0, rp);
+                    let x0 = p.x[0];
+                    let ks = grsph_metric::KerrSchild::new(m, a).unwrap();
+                    p.with_radial(
+                        &ks,
+                        [x0 / r0, 0.0, 0.0],
+                        [a / (r0 * r0 + a * a) * x0 / r0, x0 / (x0 * x0), 0.0],
+                    )
+                };
+                let int = Placement::integrated(&o, m, a, rt, rp, r0).unwrap();
+                // Rotation invariants about z: |x|, z, the radial projection x . u and L_z.
+                let dot = |p: &Placement| (0..3).map(|i| p.x[i] * p.u_dn[i]).sum::<f64>();
+                let norm = |v: [f64; 3]| v.iter().map(|c| c * c).sum::<f64>().sqrt();
+                // RK4 at 2e-3 of the local orbital time and composite Simpson on 4000 points:
+                // both quadratures' errors are below 1e-9 of the time (measured 1e-11).
+                let tol = 1e-8;
+                let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+                assert!(
+                    rel(int.time_to_pericentre, closed.time_to_pericentre) < tol,
+                    "{beta} {sense:?}: {} {}",
+                    int.time_to_pericentre,
+                    closed.time_to_pericentre
+                );
+                assert!(rel(norm(int.x), norm(closed.x)) < tol);
+                assert!(int.x[2].abs() < tol * r0 && int.u_dn[2].abs() < tol);
+                assert!(
+                    rel(dot(&int), dot(&closed)) < tol,
+                    "{} {}",
+                    dot(&int),
+                    dot(&closed)
+                );
+                let lz = int.x[0] * int.u_dn[1] - int.x[1] * int.u_dn[0];
+                assert!(
+                    rel(lz, closed.angular_momentum) < tol,
+                    "{lz} {}",
+                    closed.angular_momentum
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn an_inclined_orbit_about_a_schwarzschild_hole_stays_in_its_plane() {
+        // Spherical symmetry: the orbit inclined by i is the equatorial one turned about the
+        // pericentre's direction (+x): same time to pericentre, in the plane with normal
+        // (0, -sin i, cos i).
+        let (m, rt) = (1.0, 47.1);
+        let flat = Placement::integrated(
+            &orbit(1.0, Sense::Prograde, 0.0, 1.0),
+            m,
+            0.0,
+            rt,
+            rt,
+            3.0 * rt,
+        )
+        .unwrap();
+        for inc in [30.0f64, 60.0, 90.0] {
+            let p = Placement::integrated(
+                &orbit(1.0, Sense::Prograde, inc, 1.0),
+                m,
+                0.0,
+                rt,
+                rt,
+                3.0 * rt,
+            )
+            .unwrap();
+            let nrm = [0.0, -inc.to_radians().sin(), inc.to_radians().cos()];
+            let off = (0..3).map(|i| p.x[i] * nrm[i]).sum::<f64>() / (3.0 * rt);
+            let uoff: f64 = (0..3).map(|i| p.u_dn[i] * nrm[i]).sum();
+            // Integration error only (RK4, 1e-9 of the orbit's scales).
+            assert!(off.abs() < 1e-9 && uoff.abs() < 1e-9, "{inc}: {off} {uoff}");
+            assert!((p.time_to_pericentre / flat.time_to_pericentre - 1.0).abs() < 1e-9);
+            let (e, lz, q) = constants_at_start(&p, m, 0.0);
+            assert!(
+                (e - 1.0).abs() < 1e-9
+                    && (lz - p.angular_momentum).abs() < 1e-8 * p.angular_momentum.abs().max(1.0)
+            );
+            assert!(
+                (q - p.carter).abs() < 1e-8 * p.carter.max(1.0),
+                "{q} {}",
+                p.carter
+            );
+        }
+    }
+
+    #[test]
+    fn eccentric_orbits_about_a_schwarzschild_hole_have_the_closed_form_constants() {
+        // Cutler, Kennefick & Poisson (1994): with r_p = p M / (1 + e), r_a = p M / (1 - e),
+        // E^2 = (p - 2 - 2e)(p - 2 + 2e) / (p (p - 3 - e^2)), L^2 = p^2 M^2 / (p - 3 - e^2).
+        let m = 1.0;
+        for (rp, ecc) in [(47.1, 0.9), (47.1, 0.5), (12.0, 0.7)] {
+            let c = orbit_constants(m, 0.0, rp, ecc, 1.0).unwrap();
+            let p = rp * (1.0 + ecc) / m;
+            let e2 = (p - 2.0 - 2.0 * ecc) * (p - 2.0 + 2.0 * ecc) / (p * (p - 3.0 - ecc * ecc));
+            let l2 = p * p * m * m / (p - 3.0 - ecc * ecc);
+            // Bisection to round-off in E; L from the quadratic.
+            assert!(
+                (c.energy - e2.sqrt()).abs() < 1e-13,
+                "{rp} {ecc}: {} {}",
+                c.energy,
+                e2.sqrt()
+            );
+            assert!(
+                (c.lz - l2.sqrt()).abs() < 1e-10 * l2.sqrt(),
+                "{} {}",
+                c.lz,
+                l2.sqrt()
+            );
+            assert!(c.q == 0.0);
+        }
+    }
+
+    #[test]
+    fn an_inclined_eccentric_kerr_orbit_keeps_its_constants_to_the_start() {
+        // a = 0.9, beta 5 (r_p 9.4 M), e = 0.9 (apocentre 179 M), 45 and 80 degrees, both senses: E, L_z and Q
+        // recomputed from the start's position and u_i alone agree with the pericentre's.
+        let (m, a, rt) = (1.0, 0.9, 47.1);
+        for sense in [Sense::Prograde, Sense::Retrograde] {
+            for inc in [45.0, 80.0] {
+                let (rp, r0) = (rt / 5.0, 3.0 * rt);
+                let p =
+                    Placement::integrated(&orbit(5.0, sense, inc, 0.9), m, a, rt, rp, r0).unwrap();
+                let (e, lz, q) = constants_at_start(&p, m, a);
+                assert!(p.energy < 1.0);
+                // RK4's error over the integration, 1e-9 of each constant's scale.
+                assert!(
+                    (e - p.energy).abs() < 1e-9,
+                    "{sense:?} {inc}: E {e} {}",
+                    p.energy
+                );
+                assert!(
+                    (lz - p.angular_momentum).abs() < 1e-8 * p.angular_momentum.abs(),
+                    "{lz} {}",
+                    p.angular_momentum
+                );
+                assert!((q - p.carter).abs() < 1e-8 * p.carter, "{q} {}", p.carter);
+                let r = grsph_metric::KerrSchild::new(m, a)
+                    .unwrap()
+                    .radial_coordinate(&p.x);
+                assert!((r - r0).abs() < 1e-9 * r0);
+            }
+        }
+        // A start beyond the apocentre is refused, naming the key.
+        let err = Placement::integrated(
+            &orbit(5.0, Sense::Prograde, 0.0, 0.2),
+            m,
+            a,
+            rt,
+            rt / 5.0,
+            3.0 * rt,
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("particles.orbit.start"), "{err}");
     }
 }

@@ -428,8 +428,9 @@ pub enum ParticlesSpec {
     },
 }
 
-/// A star's orbit about the black hole: parabolic, in the hole's equatorial plane (prograde
-/// or retrograde), its centre of mass started on the geodesic of a test particle.
+/// A star's orbit about the black hole, its centre of mass started on the geodesic of a test
+/// particle: parabolic (default) or eccentric, in the hole's equatorial plane (default) or
+/// inclined to it, prograde or retrograde.
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct StarOrbitSpec {
@@ -440,9 +441,38 @@ pub struct StarOrbitSpec {
     /// [`STAR_START_RADII`]), on the incoming branch.
     #[serde(default = "star_start")]
     pub start: f64,
-    /// Orientation to the hole's spin: "prograde" (default) or "retrograde".
+    /// Orientation to the hole's spin: "prograde" (default; L_z > 0) or "retrograde".
     #[serde(default)]
     pub sense: Sense,
+    /// Tilt of the orbital plane to the hole's equatorial plane, in degrees, 0 <= i <= 90
+    /// (default 0): cos i = |L_z| / sqrt(L_z^2 + Q) with Q Carter's constant. An inclined
+    /// orbit has its pericentre on the equatorial plane, the star moving towards +z there.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub inclination: f64,
+    /// Orbital eccentricity, 0 < e <= 1 (default 1, parabolic): a bound orbit has its
+    /// apocentre at the Boyer-Lindquist radius r_p (1 + e) / (1 - e), and the start must lie
+    /// inside it.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub eccentricity: f64,
+    /// Boyer-Lindquist radius inside which particles are accreted: removed from the run,
+    /// their baryon number, energy and angular momentum recorded in the diagnostics' boundary
+    /// columns (default: none). Must lie outside the outer horizon.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accretion_radius: Option<f64>,
+}
+
+// Defaults are left out of a written scene, so that a scene without these keys reads and
+// writes as before they existed.
+#[allow(clippy::trivially_copy_pass_by_ref)] // serde's skip_serializing_if passes a reference
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+// The default exactly: a scene that gives 1.0 writes nothing, one that gives anything else
+// writes it.
+#[allow(clippy::trivially_copy_pass_by_ref, clippy::float_cmp)]
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
 }
 
 /// `particles.relax` of a star when the scene gives none, in dynamical times.

@@ -554,6 +554,41 @@ impl Scene {
                              radius",
                         ));
                     }
+                    if !(o.inclination.is_finite() && (0.0..=90.0).contains(&o.inclination)) {
+                        errs.push(bad(
+                            "particles.orbit.inclination",
+                            o.inclination.to_string(),
+                            "must lie in [0, 90] degrees (the orbit's sense is orbit.sense)",
+                        ));
+                    }
+                    if !(o.eccentricity.is_finite()
+                        && o.eccentricity > 0.0
+                        && o.eccentricity <= 1.0)
+                    {
+                        errs.push(bad(
+                            "particles.orbit.eccentricity",
+                            o.eccentricity.to_string(),
+                            "must lie in (0, 1] (1: parabolic)",
+                        ));
+                    }
+                    if let Some(r) = o.accretion_radius {
+                        let horizon = match self.spacetime {
+                            SpacetimeSpec::KerrSchild { mass, spin } => {
+                                mass + (mass * mass - spin * spin).max(0.0).sqrt()
+                            }
+                            _ => f64::NAN,
+                        };
+                        if !(r.is_finite() && (horizon.is_nan() || r > horizon)) {
+                            errs.push(bad(
+                                "particles.orbit.accretion_radius",
+                                r.to_string(),
+                                &format!(
+                                    "must be finite and outside the outer horizon r_+ = {horizon} \
+                                     (Boyer-Lindquist r)"
+                                ),
+                            ));
+                        }
+                    }
                 }
             }
             ParticlesSpec::FromSnapshot { path } => {

@@ -95,24 +95,127 @@ pub(super) fn star_isolated(ctx: &Ctx) -> Result<Section, String> {
     Ok(sec)
 }
 
-/// One tidal-disruption run of the validation: label, particles, spin, beta, sense.
-type TdeCase = (&'static str, usize, f64, f64, Sense);
+/// One tidal-disruption run of the validation.
+struct TdeCase {
+    label: &'static str,
+    count: usize,
+    spin: f64,
+    beta: f64,
+    sense: Sense,
+    /// Degrees out of the equatorial plane.
+    inclination: f64,
+    integrator: IntegratorKind,
+}
 
-/// The runs: beta = 1 at two resolutions on a = 0.9 and at the coarser on Schwarzschild, and
-/// beta = 5 prograde and retrograde on a = 0.9.
-const TDE_CASES: [TdeCase; 5] = [
-    ("beta 1, a = 0.9", 2_000, 0.9, 1.0, Sense::Prograde),
-    ("beta 1, a = 0.9", 10_000, 0.9, 1.0, Sense::Prograde),
-    ("beta 1, a = 0", 2_000, 0.0, 1.0, Sense::Prograde),
-    ("beta 5, a = 0.9 prograde", 2_000, 0.9, 5.0, Sense::Prograde),
-    (
+const fn case(
+    label: &'static str,
+    count: usize,
+    spin: f64,
+    beta: f64,
+    sense: Sense,
+    inclination: f64,
+    integrator: IntegratorKind,
+) -> TdeCase {
+    TdeCase {
+        label,
+        count,
+        spin,
+        beta,
+        sense,
+        inclination,
+        integrator,
+    }
+}
+
+/// The runs (each its folder `tde_<index>`): beta = 1 on a = 0.9 at 2,000 particles with the
+/// scene's SSP-RK3 and at 2,000, 10,000 and 100,000 with the one-evaluation leapfrog (the
+/// resolution study: 2.2 times cheaper per step than SSP-RK3); beta = 1 on Schwarzschild;
+/// beta = 5 on a = 0.9 prograde, retrograde and 60 degrees out of the equatorial plane.
+const TDE_CASES: [TdeCase; 8] = [
+    case(
+        "beta 1, a = 0.9",
+        2_000,
+        0.9,
+        1.0,
+        Sense::Prograde,
+        0.0,
+        IntegratorKind::SspRk3,
+    ),
+    case(
+        "beta 1, a = 0",
+        2_000,
+        0.0,
+        1.0,
+        Sense::Prograde,
+        0.0,
+        IntegratorKind::SspRk3,
+    ),
+    case(
+        "beta 5, a = 0.9 prograde",
+        2_000,
+        0.9,
+        5.0,
+        Sense::Prograde,
+        0.0,
+        IntegratorKind::SspRk3,
+    ),
+    case(
         "beta 5, a = 0.9 retrograde",
         2_000,
         0.9,
         5.0,
         Sense::Retrograde,
+        0.0,
+        IntegratorKind::SspRk3,
+    ),
+    case(
+        "beta 1, a = 0.9",
+        2_000,
+        0.9,
+        1.0,
+        Sense::Prograde,
+        0.0,
+        IntegratorKind::Leapfrog,
+    ),
+    case(
+        "beta 1, a = 0.9",
+        10_000,
+        0.9,
+        1.0,
+        Sense::Prograde,
+        0.0,
+        IntegratorKind::Leapfrog,
+    ),
+    case(
+        "beta 5, a = 0.9, inclined 60 degrees",
+        2_000,
+        0.9,
+        5.0,
+        Sense::Prograde,
+        60.0,
+        IntegratorKind::SspRk3,
+    ),
+    case(
+        "beta 1, a = 0.9",
+        100_000,
+        0.9,
+        1.0,
+        Sense::Prograde,
+        0.0,
+        IntegratorKind::Leapfrog,
     ),
 ];
+
+/// Guillochon & Ramirez-Ruiz (2013), beta = 1, Gamma = 5/3 (1 M_sun, 1 R_sun, 1e6 M_sun, a
+/// Newtonian grid code): the peak of the fallback rate their dM/dE implies, computed here
+/// the same way as ours (the same Delta E, bins edged at multiples of the width from
+/// -3 Delta E, bin centres, Kepler's third law), from their dM/dE as distributed with
+/// MOSFiT (Guillochon et al. 2018; `models/tde/data/5-3/1.000.dat`, converted there from
+/// their published dM/dt): (bins per Delta E, peak rate in M_sun/yr, peak time in days after
+/// pericentre). On their own grid (spacing 0.005 Delta E at the peak): 1.329 M_sun/yr at
+/// 58.9 days; bound mass 0.502 M_sun; beyond three peak times on 0.1 Delta E bins the slope
+/// is -1.51.
+const GRR13: [(f64, f64, f64); 2] = [(10.0, 1.279, 63.0), (40.0, 1.329, 58.6)];
 
 pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
     let text = grsph::scenes::builtin("tde").ok_or("no built-in tde scene")?;
@@ -128,39 +231,45 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
     let _ = writeln!(
         sec.body,
         "`scenes/tde.toml` (1 M_sun, 1 R_sun, n = 1.5, Gamma = 5/3; hole 1e6 M_sun; parabolic \
-         equatorial orbit from 3 r_t, r_t = 47.1 M; M6, SSP-RK3 at the relative Courant step, \
-         self-gravity at theta 0.5, viscosity with the switch at the relative signal speed, \
-         the entropy form of the thermal variable) to t = 1450 M, about one stellar dynamical \
-         time after the beta = 1 pericentre (t_p = 1116 M on a = 0.9). The debris's specific \
-         orbital energy is -u_t - 1 of each particle at the end; Delta E = M R_* / r_t^2 = \
-         2.12e-4; spread = sqrt(3) sigma_E / Delta E (1 for a flat dM/dE over +-Delta E); the \
-         fallback rate follows from dM/dE in bins of 0.1 Delta E by Kepler's third law \
-         (src/tde.rs), its peak is the largest bin's (so peak times are quantised by the \
-         bins), the late slope a least-squares fit beyond three peak times. Energy drift: the \
-         change of energy + gravitational_energy over the run in units of M Delta E. Wall and \
-         CPU time on 2 threads.\n\n| run | particles | steps | bound fraction | spread | \
-         peak (M_sun/yr) | peak (days after t_p) | late slope | energy drift / M Delta E | \
-         wall (s) | CPU (s) |\n|---|---|---|---|---|---|---|---|---|---|---|"
+         orbit from 3 r_t, r_t = 47.1 M; M6, SSP-RK3 or the one-evaluation leapfrog at the \
+         relative Courant step, self-gravity at theta 0.5, viscosity with the switch at the \
+         relative signal speed, the entropy form of the thermal variable) to t = 1450 M, about \
+         one stellar dynamical time after the beta = 1 pericentre (t_p = 1116 M on a = 0.9). \
+         The debris's specific orbital energy is -u_t - 1 of each particle at the end; \
+         Delta E = M R_* / r_t^2 = 2.12e-4; spread = sqrt(3) sigma_E / Delta E (1 for a flat \
+         dM/dE over +-Delta E); the fallback rate follows from dM/dE binned in energy by \
+         Kepler's third law (src/tde.rs), its peak is the largest bin's (so peak times are \
+         quantised by the bins: on 0.1 Delta E bins the times of the bins about the peak are 52, 63 \
+         and 78 days), the late slope a least-squares fit beyond three peak times on 0.1 Delta E bins. \
+         Energy drift: the change of energy + gravitational_energy over the run in units of \
+         M Delta E. Wall and CPU time on 2 threads.\n\n| run | integrator | particles | steps | \
+         bound fraction | spread | peak, 0.1 Delta E bins (M_sun/yr at days after t_p) | \
+         peak, 0.025 Delta E bins | late slope | energy drift / M Delta E | wall (s) | CPU (s) \
+         |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
+    // (spread, peak rate and time on each binning, slope) per case.
     let mut results = Vec::new();
-    for (k, &(label, count, spin, beta, sense)) in TDE_CASES.iter().enumerate() {
+    let mut notes = Vec::new();
+    for (k, c) in TDE_CASES.iter().enumerate() {
         let mut scene = base.clone();
         let SpacetimeSpec::KerrSchild { mass, spin: s } = &mut scene.spacetime else {
             return Err("the built-in tde scene is not on Kerr-Schild".into());
         };
-        *s = spin;
+        *s = c.spin;
         let mass = *mass;
         let ParticlesSpec::Star {
-            count: c,
+            count: n,
             orbit: Some(o),
             ..
         } = &mut scene.particles
         else {
             return Err("the built-in tde scene is not a star on an orbit".into());
         };
-        *c = count;
-        o.beta = beta;
-        o.sense = sense;
+        *n = c.count;
+        o.beta = c.beta;
+        o.sense = c.sense;
+        o.inclination = c.inclination;
+        scene.integrator.kind = c.integrator;
         let name = format!("tde_{k}");
         let out = run_scene(&ctx.runs, &name, &scene)?;
         sec.wall += out.wall;
@@ -169,67 +278,161 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
             .map_err(|e| e.to_string())?;
         let orbit = spec.orbit.ok_or("no orbit")?;
         let place =
-            grsph::star::Placement::new(&spec, &orbit, mass, spin).map_err(|e| e.to_string())?;
-        let metric = grsph_metric::KerrSchild::new(mass, spin).map_err(|e| e.to_string())?;
+            grsph::star::Placement::new(&spec, &orbit, mass, c.spin).map_err(|e| e.to_string())?;
+        let metric = grsph_metric::KerrSchild::new(mass, c.spin).map_err(|e| e.to_string())?;
         let s = &out.last;
-        let d = grsph::tde::Debris::of(
-            &metric,
-            s.time,
-            &s.x,
-            &s.v,
-            &s.nu,
-            mass,
-            spec.star.radius(),
-            place.tidal_radius,
-        );
         let days = grsph::star::SECONDS_PER_SOLAR_MASS * spec.mass_unit / 86_400.0;
         let per_year = 365.25 / days * spec.mass_unit;
-        let ((tp, rp), slope) = d.peak.unwrap_or(((f64::NAN, f64::NAN), f64::NAN));
+        let debris = |bins: f64| {
+            grsph::tde::Debris::binned(
+                &metric,
+                s.time,
+                &s.x,
+                &s.v,
+                &s.nu,
+                mass,
+                spec.star.radius(),
+                place.tidal_radius,
+                bins,
+            )
+        };
+        let (d, fine) = (debris(GRR13[0].0), debris(GRR13[1].0));
+        let peak = |d: &grsph::tde::Debris| {
+            d.peak
+                .map_or((f64::NAN, f64::NAN, f64::NAN), |((tp, rp), slope)| {
+                    (rp * per_year, tp * days, slope)
+                })
+        };
+        let (coarse_peak, fine_peak) = (peak(&d), peak(&fine));
         let drift = energy_drift(&ctx.runs.join(&name).join("diagnostics.csv"))?
             / (spec.star.mass() * d.delta_e);
+        let integrator = match c.integrator {
+            IntegratorKind::Leapfrog => "leapfrog",
+            IntegratorKind::SspRk3 => "SSP-RK3",
+            IntegratorKind::SspRk2 => "SSP-RK2",
+        };
         let _ = writeln!(
             sec.body,
-            "| {label} | {} | {} | {:.4} | {:.4} | {:.3} | {:.1} | {slope:.3} | {drift:.1e} | \
-             {:.0} | {:.0} |",
+            "| {} | {integrator} | {} | {} | {:.4} | {:.4} | {:.3} at {:.1} | {:.3} at {:.1} | \
+             {:.3} | {drift:.1e} | {:.0} | {:.0} |",
+            c.label,
             out.summary.particles,
             out.summary.steps,
             d.bound_fraction(),
             d.spread,
-            rp * per_year,
-            tp * days,
+            coarse_peak.0,
+            coarse_peak.1,
+            fine_peak.0,
+            fine_peak.1,
+            coarse_peak.2,
             out.wall,
             out.cpu
         );
-        results.push((d.spread, rp * per_year, slope));
+        results.push((d.spread, coarse_peak, fine_peak));
+        if c.inclination > 0.0 {
+            // The orbital plane's orientation, from the coordinate vector x x S (per baryon):
+            // at the start the centre of mass's (x0 x u_i), at the end the debris's sum.
+            let cross = |x: &[f64; 3], u: &[f64; 3]| {
+                [
+                    x[1] * u[2] - x[2] * u[1],
+                    x[2] * u[0] - x[0] * u[2],
+                    x[0] * u[1] - x[1] * u[0],
+                ]
+            };
+            let orient = |l: [f64; 3]| {
+                let norm = l.iter().map(|v| v * v).sum::<f64>().sqrt();
+                (
+                    (l[2] / norm).acos().to_degrees(),
+                    l[0].atan2(-l[1]).to_degrees(),
+                )
+            };
+            let l0 = cross(&place.x, &place.u_dn);
+            let mut l1 = [0.0; 3];
+            for a in 0..s.len() {
+                let l = cross(&s.x[a], &s.s[a]);
+                for (t, v) in l1.iter_mut().zip(l) {
+                    *t += s.nu[a] * v;
+                }
+            }
+            let ((i0, n0), (i1, n1)) = (orient(l0), orient(l1));
+            notes.push(format!(
+                "{}: the orbital plane (the direction of x x S) at the start is inclined {i0:.2} \
+                 degrees to the equatorial plane with its ascending node at {n0:.2} degrees; \
+                 the debris's at the end {i1:.2} and {n1:.2} degrees: the node has moved by \
+                 {:+.2} degrees (positive: in the sense of the hole's rotation), the \
+                 inclination by {:+.2} degrees.",
+                c.label,
+                n1 - n0,
+                i1 - i0
+            ));
+        }
     }
-    let (fine, coarse, schw) = (results[1], results[0], results[2]);
+    for n in &notes {
+        let _ = writeln!(sec.body, "\n{n}");
+    }
+    let (rk2k, schw) = (&results[0], &results[1]);
+    let (lf2k, lf10k, lf100k) = (&results[4], &results[5], &results[7]);
     let _ = writeln!(
         sec.body,
-        "\nBetween 2,000 and 10,000 particles (a = 0.9, beta = 1) the spread changes by {:+.1}%, \
-         the peak rate by {:+.1}%, the slope by {:+.3}. Spin: at 2,000 particles the a = 0.9 \
-         run's spread is {:+.2}% and its peak rate {:+.1}% off the Schwarzschild run's \
-         (pericentre 47 M: relativistic corrections of order M / r_p = 2%). Not done yet: the \
-         issue's finer resolution of 1e5 particles, and the comparison of peak time and rate \
-         with Guillochon & Ramirez-Ruiz (2013), whose fitting formulae are not checked here.",
-        100.0 * (fine.0 / coarse.0 - 1.0),
-        100.0 * (fine.1 / coarse.1 - 1.0),
-        fine.2 - coarse.2,
-        100.0 * (coarse.0 / schw.0 - 1.0),
-        100.0 * (coarse.1 / schw.1 - 1.0),
+        "\nResolution (leapfrog, a = 0.9, beta = 1): from 2,000 to 10,000 to 100,000 particles \
+         the spread goes {:.4}, {:.4}, {:.4}; the peak on 0.025 Delta E bins {:.3}, {:.3}, \
+         {:.3} M_sun/yr at {:.1}, {:.1}, {:.1} days. Integrator: SSP-RK3 against the leapfrog \
+         at 2,000 particles, spread {:+.2}%, peak rate (0.025 Delta E bins) {:+.1}%. Spin: at 2,000 particles the a = 0.9 run's spread is {:+.2}% and \
+         its peak rate (0.1 Delta E bins) {:+.1}% off the Schwarzschild run's (pericentre \
+         47 M: relativistic corrections of order M / r_p = 2%).\n\nAgainst Guillochon & \
+         Ramirez-Ruiz (2013), beta = 1, Gamma = 5/3, computed from their dM/dE the same way \
+         (same Delta E, bins and Kepler conversion): on 0.1 Delta E bins {:.3} M_sun/yr at \
+         {:.1} days, on 0.025 Delta E bins {:.3} at {:.1} (on their own grid 1.329 at 58.9). \
+         Their dM/dE is Newtonian (a grid code, the star's own gravity by a multigrid \
+         solver) and taken at their run's end; ours is -u_t - 1 one dynamical time after \
+         pericentre.",
+        lf2k.0,
+        lf10k.0,
+        lf100k.0,
+        lf2k.2.0,
+        lf10k.2.0,
+        lf100k.2.0,
+        lf2k.2.1,
+        lf10k.2.1,
+        lf100k.2.1,
+        100.0 * (rk2k.0 / lf2k.0 - 1.0),
+        100.0 * (rk2k.2.0 / lf2k.2.0 - 1.0),
+        100.0 * (rk2k.0 / schw.0 - 1.0),
+        100.0 * (rk2k.1.0 / schw.1.0 - 1.0),
+        GRR13[0].1,
+        GRR13[0].2,
+        GRR13[1].1,
+        GRR13[1].2,
     );
     sec.checks.push(Check::new(
-        "abs(spread - 1) at 10,000 particles, beta 1, a = 0.9",
-        (fine.0 - 1.0).abs(),
+        "abs(spread - 1) at 100,000 particles, beta 1, a = 0.9",
+        (lf100k.0 - 1.0).abs(),
         Cmp::AtMost,
         0.2,
         "issue 16: the energy spread against the frozen-in estimate Delta E within 20%",
     ));
     sec.checks.push(Check::new(
-        "abs(late slope + 5/3) at 10,000 particles, beta 1, a = 0.9",
-        (fine.2 + 5.0 / 3.0).abs(),
+        "abs(late slope + 5/3) at 100,000 particles, beta 1, a = 0.9",
+        (lf100k.1.2 + 5.0 / 3.0).abs(),
         Cmp::AtMost,
         0.1,
         "issue 16: a flat dM/dE near E = 0 gives t^(-5/3) (Rees 1988; Phinney 1989)",
+    ));
+    sec.checks.push(Check::new(
+        "abs(peak rate / Guillochon & Ramirez-Ruiz's - 1), 0.025 Delta E bins, 100,000 particles",
+        (lf100k.2.0 / GRR13[1].1 - 1.0).abs(),
+        Cmp::AtMost,
+        0.2,
+        "the issue's 20% for the spread; relativistic corrections at r_p = 47 M are a few per \
+         cent (the spin's effect measured here 2%)",
+    ));
+    sec.checks.push(Check::new(
+        "abs(peak time / Guillochon & Ramirez-Ruiz's - 1), 0.025 Delta E bins, 100,000 particles",
+        (lf100k.2.1 / GRR13[1].2 - 1.0).abs(),
+        Cmp::AtMost,
+        0.2,
+        "as for the rate; neighbouring bins' times near the peak are 5% apart on 0.025 \
+         Delta E bins",
     ));
     Ok(sec)
 }
