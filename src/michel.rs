@@ -586,16 +586,7 @@ impl MichelInflow {
             let add_nu = vec![self.nu; add.len()];
             sys.edit_particles(st, &keep, &add, &add_nu, &add_h)
                 .map_err(|e| RunError::Setup(e.to_string()))?;
-            let mut w = 0;
-            for a in 0..n {
-                if keep[a] {
-                    ids[w] = ids[a];
-                    nu[w] = nu[a];
-                    w += 1;
-                }
-            }
-            ids.truncate(w);
-            nu.truncate(w);
+            keep_rows(&keep, ids, nu);
             ids.extend_from_slice(&add_ids);
             nu.extend_from_slice(&add_nu);
         }
@@ -635,6 +626,21 @@ impl MichelInflow {
         }
         Ok(changed)
     }
+}
+
+/// Keeps the ids and baryon numbers of the particles `keep` marks, in order (as
+/// `Sph::edit_particles` keeps the particles themselves).
+pub(crate) fn keep_rows(keep: &[bool], ids: &mut Vec<u64>, nu: &mut Vec<f64>) {
+    let mut w = 0;
+    for (a, &k) in keep.iter().enumerate() {
+        if k {
+            ids[w] = ids[a];
+            nu[w] = nu[a];
+            w += 1;
+        }
+    }
+    ids.truncate(w);
+    nu.truncate(w);
 }
 
 /// The exact solution of a radial-inflow scene: Michel's (1972) transonic flow, or cold free

@@ -219,7 +219,7 @@ impl TdeRun {
         dir: &std::path::Path,
     ) -> Result<String, crate::RunError> {
         use std::fmt::Write as _;
-        let found = Debris::of(
+        let found = Debris::binned(
             metric,
             t,
             x,
@@ -228,6 +228,7 @@ impl TdeRun {
             self.hole_mass,
             self.spec.star.radius(),
             self.placement.tidal_radius,
+            BINS_PER_DELTA_E,
         );
         let (de, spec, curve) = (found.delta_e, &found.spectrum, &found.curve);
         let mu = self.spec.mass_unit;
@@ -325,7 +326,7 @@ pub struct Debris {
     /// The frozen-in spread Delta E = M R_* / r_t^2 (the energy unit of the bins).
     pub delta_e: f64,
     /// dM/depsilon over +-`spectrum.range` Delta E in bins of 1 / BINS_PER_DELTA_E Delta E
-    /// (or the width [`Debris::binned`] was given).
+    /// (or as [`Debris::binned`] was asked).
     pub spectrum: EnergySpectrum,
     /// The fallback rate (t - t_p, dM/dt) in code units ([`fallback`]).
     pub curve: Vec<(f64, f64)>,
@@ -340,33 +341,9 @@ pub struct Debris {
 impl Debris {
     /// The debris of the particles at `x` with coordinate velocities `v` and baryon numbers
     /// `nu` at time `t` about a hole of mass `hole_mass` (the metric's), for a star of radius
-    /// `star_radius` and tidal radius `tidal_radius`. The binned range is the smallest whole
+    /// `star_radius` and tidal radius `tidal_radius`, in `bins_per_delta_e` bins per Delta E
+    /// (the run's own analysis: [`BINS_PER_DELTA_E`]). The binned range is the smallest whole
     /// number of Delta E, at least DEBRIS_RANGE, that holds every particle.
-    #[allow(clippy::too_many_arguments)]
-    pub fn of<M: Metric>(
-        metric: &M,
-        t: f64,
-        x: &[[f64; 3]],
-        v: &[[f64; 3]],
-        nu: &[f64],
-        hole_mass: f64,
-        star_radius: f64,
-        tidal_radius: f64,
-    ) -> Self {
-        Self::binned(
-            metric,
-            t,
-            x,
-            v,
-            nu,
-            hole_mass,
-            star_radius,
-            tidal_radius,
-            BINS_PER_DELTA_E,
-        )
-    }
-
-    /// As [`Debris::of`] with `bins_per_delta_e` bins per unit of Delta E.
     #[allow(clippy::too_many_arguments)]
     pub fn binned<M: Metric>(
         metric: &M,

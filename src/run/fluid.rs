@@ -471,16 +471,7 @@ impl Accretion {
         }
         sys.edit_particles(st, &keep, &State::zeros(0), &[], &[])
             .map_err(|e| RunError::Setup(e.to_string()))?;
-        let mut w = 0;
-        for a in 0..n {
-            if keep[a] {
-                ids[w] = ids[a];
-                nu[w] = nu[a];
-                w += 1;
-            }
-        }
-        ids.truncate(w);
-        nu.truncate(w);
+        crate::michel::keep_rows(&keep, ids, nu);
         Ok(true)
     }
 }

@@ -95,115 +95,25 @@ pub(super) fn star_isolated(ctx: &Ctx) -> Result<Section, String> {
     Ok(sec)
 }
 
-/// One tidal-disruption run of the validation.
-struct TdeCase {
-    label: &'static str,
-    count: usize,
-    spin: f64,
-    beta: f64,
-    sense: Sense,
-    /// Degrees out of the equatorial plane.
-    inclination: f64,
-    integrator: IntegratorKind,
-}
-
-const fn case(
-    label: &'static str,
-    count: usize,
-    spin: f64,
-    beta: f64,
-    sense: Sense,
-    inclination: f64,
-    integrator: IntegratorKind,
-) -> TdeCase {
-    TdeCase {
-        label,
-        count,
-        spin,
-        beta,
-        sense,
-        inclination,
-        integrator,
-    }
-}
+/// One tidal-disruption run of the validation: label, particles, spin, beta, sense,
+/// inclination (degrees out of the equatorial plane), integrator.
+type TdeCase = (&'static str, usize, f64, f64, Sense, f64, IntegratorKind);
 
 /// The runs (each its folder `tde_<index>`): beta = 1 on a = 0.9 at 2,000 particles with the
 /// scene's SSP-RK3 and at 2,000, 10,000 and 100,000 with the one-evaluation leapfrog (the
 /// resolution study: 2.2 times cheaper per step than SSP-RK3); beta = 1 on Schwarzschild;
 /// beta = 5 on a = 0.9 prograde, retrograde and 60 degrees out of the equatorial plane.
+// One row per run, as a table.
+#[rustfmt::skip]
 const TDE_CASES: [TdeCase; 8] = [
-    case(
-        "beta 1, a = 0.9",
-        2_000,
-        0.9,
-        1.0,
-        Sense::Prograde,
-        0.0,
-        IntegratorKind::SspRk3,
-    ),
-    case(
-        "beta 1, a = 0",
-        2_000,
-        0.0,
-        1.0,
-        Sense::Prograde,
-        0.0,
-        IntegratorKind::SspRk3,
-    ),
-    case(
-        "beta 5, a = 0.9 prograde",
-        2_000,
-        0.9,
-        5.0,
-        Sense::Prograde,
-        0.0,
-        IntegratorKind::SspRk3,
-    ),
-    case(
-        "beta 5, a = 0.9 retrograde",
-        2_000,
-        0.9,
-        5.0,
-        Sense::Retrograde,
-        0.0,
-        IntegratorKind::SspRk3,
-    ),
-    case(
-        "beta 1, a = 0.9",
-        2_000,
-        0.9,
-        1.0,
-        Sense::Prograde,
-        0.0,
-        IntegratorKind::Leapfrog,
-    ),
-    case(
-        "beta 1, a = 0.9",
-        10_000,
-        0.9,
-        1.0,
-        Sense::Prograde,
-        0.0,
-        IntegratorKind::Leapfrog,
-    ),
-    case(
-        "beta 5, a = 0.9, inclined 60 degrees",
-        2_000,
-        0.9,
-        5.0,
-        Sense::Prograde,
-        60.0,
-        IntegratorKind::SspRk3,
-    ),
-    case(
-        "beta 1, a = 0.9",
-        100_000,
-        0.9,
-        1.0,
-        Sense::Prograde,
-        0.0,
-        IntegratorKind::Leapfrog,
-    ),
+    ("beta 1, a = 0.9", 2_000, 0.9, 1.0, Sense::Prograde, 0.0, IntegratorKind::SspRk3),
+    ("beta 1, a = 0", 2_000, 0.0, 1.0, Sense::Prograde, 0.0, IntegratorKind::SspRk3),
+    ("beta 5, a = 0.9 prograde", 2_000, 0.9, 5.0, Sense::Prograde, 0.0, IntegratorKind::SspRk3),
+    ("beta 5, a = 0.9 retrograde", 2_000, 0.9, 5.0, Sense::Retrograde, 0.0, IntegratorKind::SspRk3),
+    ("beta 1, a = 0.9", 2_000, 0.9, 1.0, Sense::Prograde, 0.0, IntegratorKind::Leapfrog),
+    ("beta 1, a = 0.9", 10_000, 0.9, 1.0, Sense::Prograde, 0.0, IntegratorKind::Leapfrog),
+    ("beta 5, a = 0.9, inclined 60 degrees", 2_000, 0.9, 5.0, Sense::Prograde, 60.0, IntegratorKind::SspRk3),
+    ("beta 1, a = 0.9", 100_000, 0.9, 1.0, Sense::Prograde, 0.0, IntegratorKind::Leapfrog),
 ];
 
 /// Guillochon & Ramirez-Ruiz (2013), beta = 1, Gamma = 5/3 (1 M_sun, 1 R_sun, 1e6 M_sun, a
@@ -250,12 +160,14 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
     // (spread, peak rate and time on each binning, slope) per case.
     let mut results = Vec::new();
     let mut notes = Vec::new();
-    for (k, c) in TDE_CASES.iter().enumerate() {
+    for (k, &(label, count, spin, beta, sense, inclination, integrator)) in
+        TDE_CASES.iter().enumerate()
+    {
         let mut scene = base.clone();
         let SpacetimeSpec::KerrSchild { mass, spin: s } = &mut scene.spacetime else {
             return Err("the built-in tde scene is not on Kerr-Schild".into());
         };
-        *s = c.spin;
+        *s = spin;
         let mass = *mass;
         let ParticlesSpec::Star {
             count: n,
@@ -265,11 +177,11 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
         else {
             return Err("the built-in tde scene is not a star on an orbit".into());
         };
-        *n = c.count;
-        o.beta = c.beta;
-        o.sense = c.sense;
-        o.inclination = c.inclination;
-        scene.integrator.kind = c.integrator;
+        *n = count;
+        o.beta = beta;
+        o.sense = sense;
+        o.inclination = inclination;
+        scene.integrator.kind = integrator;
         let name = format!("tde_{k}");
         let out = run_scene(&ctx.runs, &name, &scene)?;
         sec.wall += out.wall;
@@ -278,8 +190,8 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
             .map_err(|e| e.to_string())?;
         let orbit = spec.orbit.ok_or("no orbit")?;
         let place =
-            grsph::star::Placement::new(&spec, &orbit, mass, c.spin).map_err(|e| e.to_string())?;
-        let metric = grsph_metric::KerrSchild::new(mass, c.spin).map_err(|e| e.to_string())?;
+            grsph::star::Placement::new(&spec, &orbit, mass, spin).map_err(|e| e.to_string())?;
+        let metric = grsph_metric::KerrSchild::new(mass, spin).map_err(|e| e.to_string())?;
         let s = &out.last;
         let days = grsph::star::SECONDS_PER_SOLAR_MASS * spec.mass_unit / 86_400.0;
         let per_year = 365.25 / days * spec.mass_unit;
@@ -306,7 +218,7 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
         let (coarse_peak, fine_peak) = (peak(&d), peak(&fine));
         let drift = energy_drift(&ctx.runs.join(&name).join("diagnostics.csv"))?
             / (spec.star.mass() * d.delta_e);
-        let integrator = match c.integrator {
+        let integrator = match integrator {
             IntegratorKind::Leapfrog => "leapfrog",
             IntegratorKind::SspRk3 => "SSP-RK3",
             IntegratorKind::SspRk2 => "SSP-RK2",
@@ -315,7 +227,7 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
             sec.body,
             "| {} | {integrator} | {} | {} | {:.4} | {:.4} | {:.3} at {:.1} | {:.3} at {:.1} | \
              {:.3} | {drift:.1e} | {:.0} | {:.0} |",
-            c.label,
+            label,
             out.summary.particles,
             out.summary.steps,
             d.bound_fraction(),
@@ -329,7 +241,7 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
             out.cpu
         );
         results.push((d.spread, coarse_peak, fine_peak));
-        if c.inclination > 0.0 {
+        if inclination > 0.0 {
             // The orbital plane's orientation, from the coordinate vector x x S (per baryon):
             // at the start the centre of mass's (x0 x u_i), at the end the debris's sum.
             let cross = |x: &[f64; 3], u: &[f64; 3]| {
@@ -361,7 +273,7 @@ pub(super) fn tde(ctx: &Ctx) -> Result<Section, String> {
                  the debris's at the end {i1:.2} and {n1:.2} degrees: the node has moved by \
                  {:+.2} degrees (positive: in the sense of the hole's rotation), the \
                  inclination by {:+.2} degrees.",
-                c.label,
+                label,
                 n1 - n0,
                 i1 - i0
             ));
