@@ -51,6 +51,9 @@ pub struct ActivePasses {
     pub matrix_forces: bool,
     /// The fluid's Newtonian self-gravity (tree walk and softening's grad-h term).
     pub self_gravity: bool,
+    /// The entropy form of the thermal variable: A evolved, and e recovered from (N, S_i, A)
+    /// at every step's start (`effects.thermal = "entropy"`).
+    pub entropy: bool,
 }
 
 impl core::fmt::Display for ActivePasses {
@@ -67,6 +70,7 @@ impl core::fmt::Display for ActivePasses {
             (self.reconstruction, "reconstruction"),
             (self.matrix_forces, "matrix_forces"),
             (self.self_gravity, "self_gravity"),
+            (self.entropy, "entropy"),
         ];
         let on: Vec<&str> = names.iter().filter(|(b, _)| *b).map(|(_, n)| *n).collect();
         if on.is_empty() {

@@ -80,6 +80,81 @@ fn restart_with_output_every_is_bitwise_and_keeps_the_output_times() {
 }
 
 #[test]
+fn restarts_in_the_entropy_form_are_bitwise_with_either_integrator() {
+    // The entropy form evolves A = P / n^Gamma, not e: a restart continues the checkpoint's A
+    // (and, for the one-evaluation leapfrog, its last evaluation's predicted A) instead of
+    // recomputing A from the primitives, which reproduces the evolved A to round-off only.
+    for integrator in ["ssp_rk3", "leapfrog"] {
+        let text = tube(
+            1.0,
+            &format!("[effects]\nthermal = \"entropy\"\n[integrator]\nkind = \"{integrator}\"\n"),
+        );
+        let s = scene(&text);
+        let straight = tmp(&format!("entropy-straight-{integrator}"));
+        run(&s, &opts(&straight, &text, Some(30), true)).unwrap();
+        let half = tmp(&format!("entropy-half-{integrator}"));
+        run(&s, &opts(&half, &text, Some(13), true)).unwrap();
+        let cp = read(&half.join("checkpoint.h5"));
+        assert!(
+            cp.entropy.is_some(),
+            "{integrator}: the checkpoint carries A"
+        );
+        if integrator == "leapfrog" {
+            let lf = cp
+                .leapfrog
+                .as_ref()
+                .expect("the leapfrog's last evaluation");
+            assert_eq!(lf.entropy.len(), cp.len(), "and its predicted A");
+        }
+        let restart_text = restart_of(&text, &half.join("checkpoint.h5"));
+        let resumed = tmp(&format!("entropy-resumed-{integrator}"));
+        run(
+            &scene(&restart_text),
+            &opts(&resumed, &restart_text, Some(30), true),
+        )
+        .unwrap();
+        let (fa, fb) = (
+            read(&straight.join("checkpoint.h5")),
+            read(&resumed.join("checkpoint.h5")),
+        );
+        assert_eq!(fa.step, 30);
+        assert_eq!(
+            fa.time.to_bits(),
+            fb.time.to_bits(),
+            "{integrator}: end times differ"
+        );
+        assert_eq!(
+            (fa.x, fa.s, fa.e, fa.alpha_av, fa.entropy),
+            (fb.x, fb.s, fb.e, fb.alpha_av, fb.entropy),
+            "{integrator}: state differs after the restart"
+        );
+    }
+}
+
+#[test]
+fn a_restart_refuses_a_non_positive_entropy_naming_the_dataset() {
+    let text = tube(1.0, "[effects]\nthermal = \"entropy\"\n");
+    let half = tmp("entropy-bad");
+    run(&scene(&text), &opts(&half, &text, Some(3), true)).unwrap();
+    let path = half.join("checkpoint.h5");
+    let mut cp = read(&path);
+    let a = cp.entropy.as_mut().unwrap();
+    a[7] = -a[7];
+    cp.write(&path).unwrap();
+    let restart_text = restart_of(&text, &path);
+    let e = run(
+        &scene(&restart_text),
+        &opts(&tmp("entropy-bad-out"), &restart_text, Some(6), true),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("entropy") && e.contains("particle 7") && e.contains("must be positive"),
+        "{e}"
+    );
+}
+
+#[test]
 fn an_output_interval_below_the_time_resolution_is_refused() {
     // FLRW from t0 = 1: 1 + 1e-17 == 1, the case that spun at 100% CPU.
     let text = "name = \"f\"\ndimension = 1\nend_time = 2.0\n[spacetime]\nkind = \"flrw\"\nt0 = \

@@ -91,7 +91,33 @@ fn passes_that_are_off_never_run() {
         c.conductivity, before.conductivity,
         "no conductivity when switched off"
     );
+    assert_eq!(
+        c.entropy, before.entropy,
+        "no entropy recovery in the energy form"
+    );
     assert_eq!(s.passes.to_string(), "neighbour_search,pair_loop,grad_h");
+
+    // The entropy form: its recovery of e runs, once per step at least.
+    let text = tube(
+        "[spacetime]\nkind = \"minkowski\"",
+        "[effects]\nviscosity = false\nconductivity = false\nthermal = \"entropy\"",
+    );
+    let scene = Scene::from_toml(&text, "tube").unwrap();
+    let (before, s, c) = own_pool(|| {
+        let before = counts();
+        let scratch = tmp("entropy-pass");
+        let s = run(&scene, &opts(&scratch, &text, Some(5), true)).unwrap();
+        (before, s, counts())
+    });
+    assert!(
+        c.entropy >= before.entropy + 5,
+        "the entropy form's recovery ran"
+    );
+    assert_eq!(
+        s.passes.to_string(),
+        "neighbour_search,pair_loop,grad_h,entropy"
+    );
+    assert_eq!(s.passes, grsph::run::resolve_passes(&scene));
 
     // FLRW with dissipation: every pass runs.
     // end_time is absolute: FLRW's clock starts at t0.

@@ -95,6 +95,7 @@ pub(super) fn fluid_passes<M: Metric, Dm: DissipationModel>(scene: &Scene) -> Ac
             && scene.effects.reconstruction != ReconstructionKind::None,
         matrix_forces: scene.effects.force_gradient == GradientKind::Matrix,
         self_gravity: scene.effects.self_gravity,
+        entropy: scene.effects.thermal == grsph_io::scene::ThermalKind::Entropy,
     }
 }
 

@@ -52,6 +52,7 @@ pub(super) fn geodesic_start<M: Metric>(
         original: None,
         guesses: None,
         leapfrog: None,
+        entropy_given: false,
     })
 }
 

@@ -20,6 +20,9 @@ pub(super) struct Start {
     pub(super) budget: Option<grsph_io::BoundaryBudget>,
     /// The scene the snapshot was written by (restarts), to rebuild its boundaries.
     pub(super) original: Option<Scene>,
+    /// Whether `state.entropy` holds the entropy form's A from the snapshot (restarts of runs
+    /// in that form), to be continued rather than recomputed from the primitives.
+    pub(super) entropy_given: bool,
 }
 
 impl Start {
@@ -38,6 +41,7 @@ impl Start {
             leapfrog: None,
             budget: None,
             original: None,
+            entropy_given: false,
         }
     }
 }
@@ -54,6 +58,19 @@ pub(super) fn from_snapshot(scene: &Scene, path: &str) -> Result<Start, RunError
         }
         state.e[a] = snap.e[a];
         state.alpha_av[a] = snap.alpha_av[a];
+    }
+    let entropy_given = snap.entropy.is_some();
+    if let Some(a) = snap.entropy {
+        // The reader has checked the length and that every value is finite.
+        if let Some(i) = a.iter().position(|&v| v <= 0.0) {
+            return Err(RunError::Input(format!(
+                "{path}: dataset entropy: particle {i} (id {}) has A = {:e}: the entropy \
+                 variable P / n^Gamma must be positive",
+                snap.id.get(i).copied().unwrap_or(i as u64),
+                a[i]
+            )));
+        }
+        state.entropy = a;
     }
     let guesses = match (snap.h_guess, snap.p_guess) {
         (Some(h), Some(p)) => (h, p),
@@ -72,6 +89,7 @@ pub(super) fn from_snapshot(scene: &Scene, path: &str) -> Result<Start, RunError
         original: Scene::from_toml(&snap.scene, path)
             .ok()
             .map(grsph_io::ValidScene::into_scene),
+        entropy_given,
     })
 }
 
@@ -251,11 +269,15 @@ pub(super) fn run_fluid<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, cons
     if let (Some(b), Some(&nu0)) = (&mut inflow, sys.nu.first()) {
         b.set_nu(nu0);
     }
-    // The entropy form's A from the primitives (a restart's e is the state's own: the loop
-    // writes it from A at every step's start). Before a restart's guesses are put back, since
-    // it runs a density pass.
-    sys.init_entropy(start.t, &mut st)
-        .map_err(|e| RunError::Setup(e.to_string()))?;
+    // The entropy form's A: a restart's own (as the snapshot carries it), or else from the
+    // primitives (the loop writes e from A at every step's start). Before a restart's guesses
+    // are put back, since the latter runs a density pass.
+    if start.entropy_given && sys.params.thermal == grsph_sph_gr::Thermal::Entropy {
+        sys.check_entropy_form()
+    } else {
+        sys.init_entropy(start.t, &mut st)
+    }
+    .map_err(|e| RunError::Setup(e.to_string()))?;
     if let Some((h, p)) = start.guesses {
         sys.derived.h = h;
         sys.derived.p_guess = p;
@@ -658,6 +680,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
             at.e[a] = r.e[a];
             at.alpha_av[a] = r.alpha_av[a];
         }
+        if !r.entropy.is_empty() {
+            at.entropy = r.entropy;
+        }
         self.sys.derived.h = r.h_guess;
         self.sys.derived.p_guess = r.p_guess;
         // The recorded guesses were already predicted: no second prediction on top.
@@ -682,6 +707,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
             alpha_av: ev.alpha_av.clone(),
             h_guess: m.h_before.clone(),
             p_guess: m.p_before.clone(),
+            entropy: if self.sys.params.thermal == grsph_sph_gr::Thermal::Entropy {
+                ev.entropy.clone()
+            } else {
+                Vec::new()
+            },
         })
     }
 

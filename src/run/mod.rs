@@ -118,6 +118,7 @@ pub fn resolve_passes(scene: &Scene) -> ActivePasses {
         reconstruction: !dust && e.viscosity && e.reconstruction != ReconstructionKind::None,
         matrix_forces: !dust && e.force_gradient == GradientKind::Matrix,
         self_gravity: !dust && e.self_gravity,
+        entropy: !dust && e.thermal == grsph_io::scene::ThermalKind::Entropy,
     }
 }
 

@@ -6,7 +6,9 @@
 //! `yt.load(path)` opens a snapshot as SPH data unmodified (`docs/scenes.md`, "Opening
 //! snapshots"). A checkpoint is a snapshot that
 //! also carries the solver's starting guesses (`h_guess`, `p_guess`), so a restart repeats the
-//! interrupted run bit for bit. Files are written to `<name>.tmp` and renamed, so a crash never
+//! interrupted run bit for bit. Runs in the entropy form (`effects.thermal = "entropy"`) also
+//! write their evolved entropy variable (`entropy`), so that a restart continues from it rather
+//! than from one recomputed from the primitives. Files are written to `<name>.tmp` and renamed, so a crash never
 //! leaves a half-written snapshot under the final name.
 
 use crate::BoundaryBudget;
@@ -57,6 +59,9 @@ pub struct Snapshot {
     pub theta: Vec<f64>,
     /// Viscosity parameters.
     pub alpha_av: Vec<f64>,
+    /// The entropy form's evolved entropy variable A (A = P / n^Gamma for the ideal gas;
+    /// dataset `entropy`), or `None` for runs in the energy form, which do not evolve it.
+    pub entropy: Option<Vec<f64>>,
     /// Held (boundary) particles, one flag per particle, or empty if none is held (dataset
     /// `held`, 1 for held, written only when some particle is held).
     pub held: Vec<bool>,
@@ -90,6 +95,9 @@ pub struct LeapfrogReplay {
     pub h_guess: Vec<f64>,
     /// con2prim's starting pressures of that evaluation.
     pub p_guess: Vec<f64>,
+    /// Predicted entropy variables A (dataset `leapfrog_entropy`), or empty for runs in the
+    /// energy form.
+    pub entropy: Vec<f64>,
 }
 
 /// What the GADGET-HDF5 datasets hold, in the file (`/Header` attribute `grsph_units`).
@@ -204,6 +212,11 @@ impl Snapshot {
                 .with_f64_data(&budget.to_array())
                 .with_shape(&[9]);
         }
+        if let Some(a) = &self.entropy {
+            b.create_dataset("entropy")
+                .with_f64_data(a)
+                .with_shape(&[n]);
+        }
         if let (Some(hg), Some(pg)) = (&self.h_guess, &self.p_guess) {
             b.create_dataset("h_guess")
                 .with_f64_data(hg)
@@ -223,6 +236,11 @@ impl Snapshot {
                 ("leapfrog_p_guess", &lf.p_guess),
             ] {
                 b.create_dataset(name).with_f64_data(v).with_shape(&[n]);
+            }
+            if !lf.entropy.is_empty() {
+                b.create_dataset("leapfrog_entropy")
+                    .with_f64_data(&lf.entropy)
+                    .with_shape(&[n]);
             }
         }
         let bytes = b.finish().map_err(|e| werr(e.to_string()))?;
@@ -430,6 +448,11 @@ impl Snapshot {
                 alpha_av: read_f64("leapfrog_alpha_av", n)?,
                 h_guess: read_f64("leapfrog_h_guess", n)?,
                 p_guess: read_f64("leapfrog_p_guess", n)?,
+                entropy: if h5.dataset("leapfrog_entropy").is_ok() {
+                    read_f64("leapfrog_entropy", n)?
+                } else {
+                    Vec::new()
+                },
             })
         } else {
             None
@@ -460,6 +483,12 @@ impl Snapshot {
             e: read_f64("e", n)?,
             theta: read_f64("theta", n)?,
             alpha_av: read_f64("alpha_av", n)?,
+            // Optional: only runs in the entropy form write it.
+            entropy: if h5.dataset("entropy").is_ok() {
+                Some(read_f64("entropy", n)?)
+            } else {
+                None
+            },
             held,
             budget,
             h_guess: if checkpoint {

@@ -31,6 +31,9 @@ pub struct PassCounts {
     pub force_matrices: u64,
     /// Self-gravity passes (tree or direct sum; `effects.self_gravity`).
     pub self_gravity: u64,
+    /// Recoveries of e from the entropy form's A (`Sph::energy_from_entropy` with
+    /// `Thermal::Entropy`).
+    pub entropy: u64,
     /// h-N solves that made at least one kernel sum (per particle, unlike the others): about
     /// one per particle per density pass, plus the re-solves after a rebuild the iteration
     /// asked for.
@@ -42,8 +45,8 @@ pub struct PassCounts {
 thread_local! {
     static COUNTS: Cell<PassCounts> = const { Cell::new(PassCounts {
         density: 0, pair_loop: 0, gravity: 0, dtg: 0, viscosity: 0, conductivity: 0, geodesic: 0,
-        neighbour_rebuilds: 0, gradients: 0, force_matrices: 0, self_gravity: 0, h_solves: 0,
-        h_iterations: 0,
+        neighbour_rebuilds: 0, gradients: 0, force_matrices: 0, self_gravity: 0, entropy: 0,
+        h_solves: 0, h_iterations: 0,
     }) };
 }
 

@@ -190,3 +190,37 @@ fn a_prediction_is_used_once_and_can_be_forgotten() {
     let h = sys.derived.h.clone();
     assert_eq!(sys.predicted_h(0.01), h);
 }
+
+#[test]
+fn too_few_particles_to_fill_a_kernel_are_an_error_saying_so() {
+    // Five particles in all (what an accretion radius can leave of a star): M6 in 3D at
+    // eta = 1.2 needs more than eta^3 / (h^3 W(0, h)) = 9.9 particles within a kernel for
+    // h = eta (nu / N)^(1/D) to have a root, and five have none however far h grows. (A few
+    // lone particles beside a larger group do have one: their h grows until it reaches the
+    // group.)
+    let n = 5;
+    let mut st = State::zeros(n);
+    for a in 0..n {
+        st.x[0][a] = a as f64;
+    }
+    let dom = BoxDomain::new([-1e4; 3], [1e4; 3], [false; 3]);
+    let params = SphParams {
+        eta: 1.2,
+        ..SphParams::default()
+    };
+    let mut sys: System = Sph::new(
+        Minkowski,
+        QuinticSpline,
+        IdealGas { gamma: 5.0 / 3.0 },
+        params,
+        dom,
+        vec![1.0; n],
+        1.0,
+    )
+    .unwrap();
+    let e = sys.density(&st).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, SphError::Density { .. }), "{msg}");
+    assert!(msg.contains("h = eta (nu / N)^(1/D)"), "{msg}");
+    eprintln!("{msg}");
+}

@@ -129,10 +129,19 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             let _ = support;
             return Ok(());
         }
+        // The first particle still unsolved: typically one whose h kept growing because it
+        // has too few others around it (an isolated particle's own contribution scales with h
+        // exactly as eta^D nu / h^D does, so alone it has no root).
+        let a = work
+            .iter()
+            .position(|s| s.status != HStatus::Converged)
+            .unwrap_or(0);
         Err(SphError::Density {
-            particle: 0,
-            h: self.derived.h.first().copied().unwrap_or(0.0),
-            reason: "the candidate lists could not be made to cover the smoothing lengths",
+            particle: a,
+            h: work.get(a).map_or(0.0, |s| s.h),
+            reason: "the candidate lists could not be made to cover the smoothing length in 16 \
+                     rebuilds: h keeps growing, as for a particle with too few others nearby \
+                     (an isolated particle has no root of h = eta (nu / N)^(1/D))",
         })
     }
 

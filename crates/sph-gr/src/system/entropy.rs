@@ -37,8 +37,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         Ok(())
     }
 
-    /// The settings the entropy form needs, checked.
-    pub(super) fn check_entropy_form(&self) -> Result<(), SphError> {
+    /// The settings the entropy form needs (an EOS with an entropy variable, the
+    /// kernel-gradient forces), checked: what [`Self::init_entropy`] checks, for a restart that
+    /// continues the A its snapshot carries instead of recomputing it.
+    ///
+    /// # Errors
+    /// [`SphError::Unsupported`] naming the setting.
+    pub fn check_entropy_form(&self) -> Result<(), SphError> {
         if self.eos.entropy(1.0, 1.0).is_none() {
             return Err(SphError::Unsupported(
                 "thermal = entropy needs an EOS with an entropy variable (the ideal gas)",
@@ -62,6 +67,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if self.params.thermal != Thermal::Entropy {
             return Ok(());
         }
+        crate::passes::bump(|c| c.entropy += 1);
         let n = self.len();
         if state.len() != n || self.derived.n_comp.len() != n {
             return Err(SphError::SizeMismatch {
