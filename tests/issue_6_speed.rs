@@ -78,6 +78,72 @@ fn reused_lists_and_any_skin_give_bitwise_the_rates_of_fresh_lists() {
     }
 }
 
+/// A few fast particles in a slow cloud rebuild only their own lists (and patch their
+/// neighbours'), and the rates and states stay bitwise those of lists built afresh before
+/// every evaluation.
+#[test]
+fn a_few_fast_particles_rebuild_their_own_rows_and_change_no_result() {
+    let control = TimestepControl::Adaptive {
+        courant: 0.3,
+        accel: 0.0,
+        max: 1.0,
+    };
+    let n = 1500;
+    let run = |fresh: bool| {
+        let (pos, nu, mut prim) = random_cloud::<3>(11, n, [8.0, 0.0, 0.0], 2.0, 1.02);
+        for (a, p) in prim.iter_mut().enumerate() {
+            if a % 150 == 7 {
+                p.w = 4.0;
+            }
+        }
+        let (mut sys, mut st) = build::<_, _, _, FullDissipation, 3>(
+            KerrSchild::new(1.0, 0.9).unwrap(),
+            QuinticSpline,
+            IdealGas { gamma: 5.0 / 3.0 },
+            SphParams {
+                eta: 1.0,
+                ..SphParams::default()
+            },
+            &pos,
+            nu,
+            &prim,
+            0.3,
+        );
+        let mut out = State::zeros(st.len());
+        let mut ws = Workspace::new(&st);
+        let mut t = 0.0;
+        let mut rates = Vec::new();
+        let c0 = grsph::sph::passes::counts();
+        for _ in 0..6 {
+            if fresh {
+                sys.invalidate_neighbour_lists();
+            }
+            sys.rhs(t, &st, &mut out).unwrap();
+            rates.push(bits(&out));
+            let dt = sys.timestep(&out, &control);
+            ssp_rk3_from(&mut sys, t, dt, &mut st, &mut ws, Some(&out)).unwrap();
+            t += dt;
+        }
+        let c1 = grsph::sph::passes::counts();
+        let rebuilds = c1.neighbour_rebuilds - c0.neighbour_rebuilds;
+        let rows = c1.neighbour_rows_rebuilt - c0.neighbour_rows_rebuilt;
+        ((rates, bits(&st), sys.derived.h.clone()), rebuilds, rows)
+    };
+    let (reference, _, _) = run(true);
+    let (reused, rebuilds, rows) = run(false);
+    assert!(
+        reused == reference,
+        "lists with rows rebuilt: results differ from freshly built lists"
+    );
+    // The start-up build is one full rebuild; the fast tenth of a percent must not have made
+    // every later one a full rebuild (each of those would add n rows).
+    assert!(rebuilds >= 2, "the fast particles made {rebuilds} rebuilds");
+    assert!(
+        rows < n as u64 * rebuilds / 2,
+        "{rebuilds} rebuilds searched {rows} rows of {n}: the fast particles rebuilt everyone's"
+    );
+}
+
 /// A 3D shock tube through the runner, long enough for two Morton reorderings.
 const SCENE: &str = r#"
 name = "threads"

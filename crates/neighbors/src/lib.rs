@@ -11,6 +11,9 @@
 //!   of Rosswog (2010) eqs. (30) and (39) are complete.
 //! - Results do not depend on the number of threads: every list is sorted by index, and the
 //!   order of work never reaches the output.
+//! - [`NeighborList::update_rows`] searches again, in place, the rows of some particles (those
+//!   whose lists a moving set has outrun) and adds them to their neighbours' rows; rows are
+//!   then supersets of the lists above.
 //!
 //! # Example
 //!
@@ -35,7 +38,9 @@ use rayon::prelude::*;
 
 mod domain;
 mod grid;
+mod update;
 pub use domain::BoxDomain;
+pub use update::RowUpdate;
 
 /// Errors of the neighbour search; each names the particle, axis and value at fault.
 #[derive(Debug, Clone, PartialEq)]

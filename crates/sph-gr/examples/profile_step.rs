@@ -66,6 +66,10 @@ fn main() {
         eta * dx,
     )
     .expect("valid set-up");
+    // PARTIAL=0: every rebuild rebuilds all lists (for comparison).
+    if std::env::var("PARTIAL").is_ok_and(|s| s == "0") {
+        sys.set_partial_rebuilds(false);
+    }
     sys.density(&st).expect("density");
     let split = Minkowski.split(&[0.0; 4]);
     for a in 0..n {
@@ -98,11 +102,13 @@ fn main() {
     let el = start.elapsed().as_secs_f64();
     let c1 = grsph_sph_gr::passes::counts();
     let rebuilds = c1.neighbour_rebuilds - c0.neighbour_rebuilds;
+    let rows = c1.neighbour_rows_rebuilt - c0.neighbour_rows_rebuilt;
     let solves = c1.h_solves - c0.h_solves;
     eprintln!(
-        "{n} particles, {steps} steps: {:.2} us per particle-step, {rebuilds} rebuilds, \
-         {:.2} h-N solves per particle-step, {:.2} iterations per solve",
+        "{n} particles, {steps} steps: {:.2} us per particle-step, {rebuilds} rebuilds \
+         ({:.2} of the rows each), {:.2} h-N solves per particle-step, {:.2} iterations per solve",
         el / (n * steps) as f64 * 1e6,
+        rows as f64 / (rebuilds.max(1) * n as u64) as f64,
         solves as f64 / (n * steps) as f64,
         (c1.h_iterations - c0.h_iterations) as f64 / solves as f64
     );

@@ -23,8 +23,11 @@ pub struct PassCounts {
     pub conductivity: u64,
     /// Geodesic (dust) right-hand sides.
     pub geodesic: u64,
-    /// Rebuilds of the candidate neighbour lists from a k-d tree (within `Sph::density`).
+    /// Rebuilds of the candidate neighbour lists (within `Sph::density`): of all of them, or
+    /// of the rows of the particles whose lists no longer held.
     pub neighbour_rebuilds: u64,
+    /// Rows those rebuilds searched (the particle count for a rebuild of all of them).
+    pub neighbour_rows_rebuilt: u64,
     /// Gradient passes for the reconstructed dissipation (`Sph::gradients`).
     pub gradients: u64,
     /// Matrix passes of the matrix-corrected force gradients (`Sph::force_matrices`).
@@ -45,7 +48,7 @@ pub struct PassCounts {
 thread_local! {
     static COUNTS: Cell<PassCounts> = const { Cell::new(PassCounts {
         density: 0, pair_loop: 0, gravity: 0, dtg: 0, viscosity: 0, conductivity: 0, geodesic: 0,
-        neighbour_rebuilds: 0, gradients: 0, force_matrices: 0, self_gravity: 0, entropy: 0,
+        neighbour_rebuilds: 0, neighbour_rows_rebuilt: 0, gradients: 0, force_matrices: 0, self_gravity: 0, entropy: 0,
         h_solves: 0, h_iterations: 0,
     }) };
 }

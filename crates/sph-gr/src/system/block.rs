@@ -61,14 +61,17 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if self.params.thermal == crate::Thermal::Entropy {
             self.check_entropy_form()?;
         }
-        self.density(state)?;
+        self.set_list_h(t);
+        let r = self.density(state);
+        self.list_h.clear();
+        r?;
         for (ta, &on) in self.density_times.iter_mut().zip(&self.active) {
             if on {
                 *ta = t;
             }
         }
-        self.mark_touched();
         self.carry_inactive(t);
+        self.mark_touched();
         let r = self.primitives(t, state, out);
         if r.is_ok() {
             if self.reconstructing() {
@@ -85,8 +88,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         Ok(())
     }
 
-    /// The particles this evaluation reads: the active ones and every candidate in their
-    /// lists (the lane loop tests each candidate's packed position and h).
+    /// The particles this evaluation reads: the active ones and every inactive one within
+    /// the support of an active one, R max(h_a, h_b) at the carried h (with a margin of 1e-9
+    /// of it, so that every pair the lane loop's own test finds inside is among them). The set
+    /// depends on the positions and smoothing lengths alone, not on the candidate lists: a
+    /// touched particle's con2prim results are stored (its pressure guess among them), so a
+    /// set that followed the lists would make results depend on when they were rebuilt.
     fn mark_touched(&mut self) {
         let n = self.len();
         let mut touched = std::mem::take(&mut self.touched);
@@ -95,10 +102,22 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if touched.iter().all(|&a| a) {
             touched.clear();
         } else {
+            let h = &self.derived.h;
             for a in 0..n {
-                if self.active[a] {
-                    for &b in self.neighbors.neighbors(a) {
-                        touched[b as usize] = true;
+                if !self.active[a] {
+                    continue;
+                }
+                let xa = &self.points[a];
+                for &b in self.neighbors.neighbors(a) {
+                    let b = b as usize;
+                    if touched[b] {
+                        continue;
+                    }
+                    let sep = self.domain.separation(xa, &self.points[b]);
+                    let r2: f64 = sep.iter().map(|c| c * c).sum();
+                    let reach = (1.0 + 1e-9) * K::SUPPORT * h[a].max(h[b]);
+                    if r2 < reach * reach {
+                        touched[b] = true;
                     }
                 }
             }
@@ -106,18 +125,18 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.touched = touched;
     }
 
-    /// Carries each touched inactive particle's h and N from its last density pass to `t`
-    /// along its own density rate (N + (t - t_b) dN/dt, as the drift does, and h by
+    /// Carries each inactive particle's h and N from its last density pass to `t` along its
+    /// own density rate (N + (t - t_b) dN/dt, as the drift does, and h by
     /// [`Sph::predicted_h`]'s rule), so that the active particles' pair terms see them at t;
     /// their own values are kept to be put back.
     fn carry_inactive(&mut self, t: f64) {
         self.carried.clear();
-        if self.touched.is_empty() {
+        if self.active.iter().all(|&a| a) {
             return;
         }
         let rates_valid = self.h_rates.time.is_some() && self.h_rates.rate.len() == self.len();
         for a in 0..self.len() {
-            if self.touched[a] && !self.active[a] {
+            if !self.active[a] {
                 let d = &mut self.derived;
                 self.carried.push((a as u32, d.h[a], d.n_comp[a]));
                 let dt = t - self.density_times[a];
@@ -127,6 +146,24 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 }
             }
         }
+    }
+
+    /// The h each inactive particle's list must cover at `t`: the larger of its own and the
+    /// one [`Sph::carry_inactive`] will give it (so that the density pass checks, and a
+    /// rebuild covers, the support the pair loop will test).
+    fn set_list_h(&mut self, t: f64) {
+        let mut list_h = std::mem::take(&mut self.list_h);
+        list_h.clear();
+        let rates_valid = self.h_rates.time.is_some() && self.h_rates.rate.len() == self.len();
+        for (a, &h) in self.derived.h.iter().enumerate() {
+            let mut c = h;
+            if rates_valid && !self.active[a] {
+                let dt = t - self.density_times[a];
+                predict_one(&mut c, -dt / D as f64, self.h_rates.rate[a]);
+            }
+            list_h.push(c.max(h));
+        }
+        self.list_h = list_h;
     }
 
     fn put_back_inactive(&mut self) {

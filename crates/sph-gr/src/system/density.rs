@@ -10,9 +10,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// |r_ab| < max(C_a, C_b) at the positions of the last rebuild, where the reach is
     /// C_a = (1 + skin) R h_a. They stay complete (every b with |r_ab| < max(R h_a, R h_b) is
     /// listed) while R h_a + d_a + d_max <= C_a for every a, d_a being a's displacement since
-    /// the rebuild and d_max the largest; the lists are rebuilt when that fails. Kernel terms of
-    /// listed pairs beyond both supports are exactly zero and the lists are sorted, so every sum
-    /// is bitwise the one over the exact neighbours, whenever the lists were built.
+    /// the rebuild and d_max the largest. Where that fails for a few particles (at most an
+    /// eighth), only their rows are searched again and the others' reaches shrink to stay valid
+    /// ([`Sph::rebuild_rows`]); otherwise all lists are rebuilt. Kernel terms of listed pairs
+    /// beyond both supports are exactly zero and the lists are sorted, so every sum is bitwise
+    /// the one over the exact neighbours, whichever lists were rebuilt when.
     pub fn density(&mut self, state: &State) -> Result<(), SphError> {
         let n = self.len();
         if state.len() != n {
@@ -51,8 +53,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let n = self.len();
         let support = K::SUPPORT;
         let mut rebuilt = 0;
+        let mut rows_rebuilt = false;
         for attempt in 0..16 {
-            let mut fresh = false;
+            let mut fresh = std::mem::take(&mut rows_rebuilt);
             if !self.cache.valid_for(n) {
                 // Each further rebuild within one call widens the reach by 1.25: a root far
                 // above the previous h (start-up guesses, skin 0) is then reached in a few.
@@ -83,11 +86,16 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 c.h_iterations += iterations;
             });
             // Grow the reach of the particles whose iteration left their lists, or whose lists
-            // no longer cover R h_a after the displacement.
+            // no longer cover R h_a after the displacement (with individual time steps, also
+            // the inactive ones whose lists no longer cover the h they will be carried to).
             let mut grow = false;
             for (a, sol) in work.iter().enumerate() {
                 match sol.status {
-                    HStatus::Converged => {}
+                    HStatus::Converged => {
+                        if !self.list_h.is_empty() && !self.covers(a, self.list_h[a], d_max) {
+                            grow = true;
+                        }
+                    }
                     HStatus::NeedReach | HStatus::Pending => grow = true,
                     HStatus::NoRoot => {
                         return Err(SphError::Density {
@@ -118,7 +126,23 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 for (a, sol) in work.iter().enumerate() {
                     self.derived.h[a] = sol.h;
                 }
-                self.cache.invalidate();
+                // Only the lists that no longer hold, where they are few; all of them
+                // otherwise.
+                let redo: Vec<bool> = work
+                    .iter()
+                    .enumerate()
+                    .map(|(a, sol)| {
+                        sol.status != HStatus::Converged
+                            || (!self.list_h.is_empty() && !self.covers(a, self.list_h[a], d_max))
+                    })
+                    .collect();
+                if self.rows_fit(&redo) {
+                    self.rebuild_rows(&redo, 1.25f64.powi(rebuilt))?;
+                    rebuilt += 1;
+                    rows_rebuilt = true;
+                } else {
+                    self.cache.invalidate();
+                }
                 continue;
             }
             for (a, sol) in work.iter().enumerate() {
@@ -145,6 +169,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         })
     }
 
+    /// Whether a rebuild may search only the rows of the particles whose lists no longer
+    /// hold (the default) or always rebuilds every list. Results are the same either way
+    /// (tested); for measuring what the partial rebuilds save.
+    pub fn set_partial_rebuilds(&mut self, on: bool) {
+        self.partial_rebuilds = on;
+    }
+
     /// Forgets the candidate neighbour lists: the next evaluation rebuilds them. Never needed
     /// for correctness (the lists check their own validity); for tests and for measuring the
     /// cost of a rebuild.
@@ -165,8 +196,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let grow = (1.0 + self.params.skin) * widen;
         let mut capped = false;
         self.cache.reach.clear();
-        for &h in &self.derived.h {
-            let mut c = grow * support * h;
+        for a in 0..self.len() {
+            let mut c = grow * support * self.covered_h(a);
             if c > cap {
                 c = cap;
                 capped = true;
@@ -179,6 +210,96 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             1.0,
             self.domain,
         )?;
+        self.cache.full_total = self.neighbors.total();
+        self.after_rebuild(capped);
+        let rows = self.len() as u64;
+        crate::passes::bump(|c| c.neighbour_rows_rebuilt += rows);
+        Ok(())
+    }
+
+    /// Whether particle a's list covers a support of radius R h at the current positions:
+    /// R h + d_a + d_max <= C_a (see [`Sph::density`]).
+    fn covers(&self, a: usize, h: f64, d_max: f64) -> bool {
+        K::SUPPORT * h + self.cache.moved[a] + d_max <= self.cache.reach[a]
+    }
+
+    /// The h a particle's list must cover: its own, or with individual time steps, for an
+    /// inactive particle, the larger of its own and the one it is carried to.
+    fn covered_h(&self, a: usize) -> f64 {
+        let h = self.derived.h[a];
+        self.list_h.get(a).map_or(h, |&c| c.max(h))
+    }
+
+    /// Whether rebuilding only the rows with `redo` pays, and keeps the others' lists valid:
+    /// at most an eighth of the rows, the lists at most half again as long as after the last
+    /// full rebuild (rows only gain entries between full rebuilds), and every kept row's
+    /// reach still positive after [`Sph::rebuild_rows`] shrinks it.
+    fn rows_fit(&self, redo: &[bool]) -> bool {
+        let n = self.len();
+        if !self.partial_rebuilds || !self.cache.valid_for(n) || self.cache.moved.len() != n {
+            return false;
+        }
+        let count = redo.iter().filter(|&&r| r).count();
+        if count == 0 || 8 * count > n || 2 * self.neighbors.total() > 3 * self.cache.full_total {
+            return false;
+        }
+        let d_keep = self.kept_displacement(redo);
+        (0..n).all(|a| redo[a] || self.cache.reach[a] - self.cache.moved[a] - d_keep > 0.0)
+    }
+
+    /// The largest displacement since the last rebuild among the particles whose rows are
+    /// kept.
+    fn kept_displacement(&self, redo: &[bool]) -> f64 {
+        self.cache
+            .moved
+            .iter()
+            .zip(redo)
+            .filter(|(_, r)| !**r)
+            .fold(0.0f64, |m, (&d, _)| m.max(d))
+    }
+
+    /// Rebuilds the rows of the particles with `redo` at the current positions, with reach
+    /// C_a = (1 + skin) R h_a times `widen` (capped below half a periodic box), and adds them
+    /// to their neighbours' rows (`NeighborList::update_rows`); every other row is kept and
+    /// its reach shrunk to C_b - d_b - d_keep, d_keep the largest displacement among the
+    /// kept rows. That keeps every list valid with the positions of now as the new origin:
+    /// a pair of kept rows not listed was at least max(C_a, C_b) apart at the last rebuild,
+    /// so at least max(C_a, C_b) - d_a - d_b >= max(C'_a, C'_b) apart now; a pair with a
+    /// rebuilt row was searched now. Rows keep their old entries, so they are supersets of
+    /// the symmetric lists; every sum reads them as such (kernel terms beyond both supports
+    /// are exact zeros, rows stay sorted), so no result depends on which rows were rebuilt.
+    pub(super) fn rebuild_rows(&mut self, redo: &[bool], widen: f64) -> Result<(), SphError> {
+        let support = K::SUPPORT;
+        let cap = self.cap_radius(f64::INFINITY);
+        let grow = (1.0 + self.params.skin) * widen;
+        let d_keep = self.kept_displacement(redo);
+        let mut capped = false;
+        let mut rows = 0u64;
+        for (a, &r) in redo.iter().enumerate() {
+            if r {
+                let mut c = grow * support * self.covered_h(a);
+                if c > cap {
+                    c = cap;
+                    capped = true;
+                }
+                self.cache.reach[a] = c;
+                rows += 1;
+            } else {
+                self.cache.reach[a] -= self.cache.moved[a] + d_keep;
+            }
+        }
+        // Invalid should the update fail.
+        self.cache.invalidate();
+        self.neighbors
+            .update_rows(&self.points, &self.cache.reach, redo, self.domain)?;
+        self.after_rebuild(capped);
+        crate::passes::bump(|c| c.neighbour_rows_rebuilt += rows);
+        Ok(())
+    }
+
+    /// The bookkeeping after the lists were built or some rows rebuilt at the current
+    /// positions.
+    fn after_rebuild(&mut self, capped: bool) {
         // Size every worker's scratch for the longest list now, so that evaluations between
         // rebuilds allocate nothing (whichever worker a particle lands on).
         let longest = (0..self.len())
@@ -192,7 +313,6 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.cache.capped = capped;
         self.cache.rebuilds += 1;
         crate::passes::bump(|c| c.neighbour_rebuilds += 1);
-        Ok(())
     }
 
     pub(super) fn cap_radius(&self, r: f64) -> f64 {
@@ -475,6 +595,8 @@ pub(crate) struct CandidateCache<const D: usize> {
     rebuilds: u64,
     /// Each particle's displacement since the rebuild (at the last density pass).
     moved: Vec<f64>,
+    /// List entries after the last full rebuild.
+    full_total: usize,
 }
 
 impl<const D: usize> CandidateCache<D> {

@@ -399,10 +399,18 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 self.pack_one(state, a, rec);
             }
         });
-        // Positions and h alone, 32 bytes a particle, for the support test of every candidate.
+        // Positions and h alone, 32 bytes a particle, for the support test of every candidate:
+        // of every particle, also those the evaluation does not read (with individual time
+        // steps a list can hold particles outside every active support, whose tests must see
+        // where they are now).
         let mut xh = std::mem::take(&mut self.pack_xh.0);
         xh.clear();
-        xh.extend(pack.iter().map(|r| [r[X], r[X + 1], r[X + 2], r[H]]));
+        xh.extend(self.points.iter().zip(&self.derived.h).map(|(p, &h)| {
+            let mut r = [0.0; 4];
+            r[..D].copy_from_slice(p);
+            r[3] = h;
+            r
+        }));
         let (pack_ref, xh_ref) = (&pack[..], &xh[..]);
         self.one_sided(out, |this, a| {
             arch.dispatch(Block {

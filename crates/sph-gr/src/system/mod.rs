@@ -73,6 +73,13 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     /// The touched inactive particles' own h and N, put back after the evaluation (it reads
     /// them carried to its time).
     carried: Vec<(u32, f64, f64)>,
+    /// With individual time steps, during an evaluation: the h each inactive particle's list
+    /// must cover (the larger of its own and the one it is carried to; see
+    /// `Sph::covered_h`). Empty otherwise.
+    list_h: Vec<f64>,
+    /// Whether a rebuild may search only the rows whose lists no longer hold
+    /// ([`Sph::set_partial_rebuilds`]).
+    partial_rebuilds: bool,
     /// The rates d ln N / dt of the last [`Sph::rhs`] and its time, from which the next one
     /// predicts its smoothing-length guesses (see [`Sph::predicted_h`]).
     h_rates: HRates,
@@ -167,6 +174,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             active: Vec::new(),
             touched: Vec::new(),
             carried: Vec::new(),
+            list_h: Vec::new(),
+            partial_rebuilds: true,
             h_rates: HRates::default(),
             pack: Work::default(),
             pack_xh: Work::default(),

@@ -1,0 +1,328 @@
+//! Rebuilding some rows of a candidate list, in place, for the particles whose lists no longer
+//! hold (so that a few fast particles do not rebuild everyone's lists).
+
+use crate::{BoxDomain, NeighborError, NeighborList, Scratch, Search, check_points};
+use rayon::prelude::*;
+
+/// What [`NeighborList::update_rows`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RowUpdate {
+    /// Rows searched afresh (those asked for).
+    pub rows_searched: usize,
+    /// Entries added to the rows (to the searched rows and to the others).
+    pub entries_added: usize,
+}
+
+impl NeighborList {
+    /// Searches again the rows of the particles with `redo[a]`, at the current `points`, and
+    /// adds them to the rows of their neighbours. Afterwards:
+    /// - each row holds every entry it held before (so it stays a superset of whatever it
+    ///   covered);
+    /// - each row a with `redo[a]` also holds every b != a with |r_ab| < max(C_a, C_b);
+    /// - each row b holds every a with `redo[a]` and |r_ab| < max(C_a, C_b);
+    /// - rows stay sorted by index, without repeats.
+    ///
+    /// `reach[a]` is C_a, the search radius of particle a (not a smoothing length). Rows are
+    /// then supersets of the symmetric lists [`crate::build_neighbor_list`] gives (entries of
+    /// earlier searches are kept), and need not be symmetric any more: a caller that reads each
+    /// row as "at least every pair within reach" (and tests the distance) is unaffected. The
+    /// result does not depend on the number of threads. The rows are updated in place: beyond
+    /// the lists themselves, the call holds a k-d tree over the points and the new rows' entries.
+    pub fn update_rows<const D: usize>(
+        &mut self,
+        points: &[[f64; D]],
+        reach: &[f64],
+        redo: &[bool],
+        domain: BoxDomain<D>,
+    ) -> Result<RowUpdate, NeighborError> {
+        let n = points.len();
+        assert_eq!(reach.len(), n, "one reach per point");
+        assert_eq!(redo.len(), n, "one flag per point");
+        assert_eq!(self.len(), n, "the list has one row per point");
+        let mut c_max = 0.0f64;
+        for (p, &c) in reach.iter().enumerate() {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(NeighborError::BadSmoothingLength { particle: p, h: c });
+            }
+            c_max = c_max.max(c);
+        }
+        check_points(points, &domain)?;
+        let searched: Vec<u32> = (0..n).filter(|&a| redo[a]).map(|a| a as u32).collect();
+        if searched.is_empty() {
+            return Ok(RowUpdate::default());
+        }
+        // Every b that can be within max(C_a, C_b) of a is within the largest reach.
+        let search = Search::new(points, domain, c_max)?;
+        let fresh: Vec<Vec<u32>> = searched
+            .par_iter()
+            .map_init(Scratch::default, |scratch, &a| {
+                let a = a as usize;
+                let mut out = Vec::new();
+                search.within(points, &points[a], c_max, scratch, &mut out);
+                out.retain(|&b| {
+                    let b = b as usize;
+                    if b == a {
+                        return false;
+                    }
+                    let s = domain.separation(&points[a], &points[b]);
+                    let r2: f64 = s.iter().map(|x| x * x).sum();
+                    let c = reach[a].max(reach[b]);
+                    r2 < c * c
+                });
+                out.sort_unstable();
+                out.dedup();
+                out
+            })
+            .collect();
+        drop(search);
+        // What each row gains: a searched row its fresh entries; another row b the searched a
+        // that found it (the fresh rows are symmetric among the searched ones already).
+        let mut slot = vec![u32::MAX; n];
+        for (k, &a) in searched.iter().enumerate() {
+            slot[a as usize] = k as u32;
+        }
+        let mut add_count = vec![0usize; n + 1];
+        for row in &fresh {
+            for &b in row {
+                if !redo[b as usize] {
+                    add_count[b as usize + 1] += 1;
+                }
+            }
+        }
+        for i in 0..n {
+            add_count[i + 1] += add_count[i];
+        }
+        let mut fill = add_count.clone();
+        let mut added = vec![0u32; add_count[n]];
+        // Ascending a, so every row's additions come out sorted.
+        for (k, &a) in searched.iter().enumerate() {
+            for &b in &fresh[k] {
+                let b = b as usize;
+                if !redo[b] {
+                    added[fill[b]] = a;
+                    fill[b] += 1;
+                }
+            }
+        }
+        drop(fill);
+        let gain = |a: usize| -> &[u32] {
+            if redo[a] {
+                &fresh[slot[a] as usize]
+            } else {
+                &added[add_count[a]..add_count[a + 1]]
+            }
+        };
+        // New row lengths (the sizes of the unions), then the new offsets.
+        let old_offsets = std::mem::take(&mut self.offsets);
+        let lengths: Vec<usize> = (0..n)
+            .into_par_iter()
+            .map(|a| union_len(&self.indices[old_offsets[a]..old_offsets[a + 1]], gain(a)))
+            .collect();
+        let mut offsets = Vec::with_capacity(n + 1);
+        offsets.push(0usize);
+        for &l in &lengths {
+            offsets.push(offsets.last().copied().unwrap_or(0) + l);
+        }
+        drop(lengths);
+        let total = offsets[n];
+        let before = self.indices.len();
+        self.indices.reserve_exact(total - before);
+        self.indices.resize(total, 0);
+        // Every row grows or keeps its length, so each new range starts at or after its old
+        // one: merging rows from the last to the first, each from its back, never overwrites
+        // an entry not yet read.
+        for a in (0..n).rev() {
+            merge_back(
+                &mut self.indices,
+                old_offsets[a]..old_offsets[a + 1],
+                gain(a),
+                offsets[a]..offsets[a + 1],
+            );
+        }
+        self.offsets = offsets;
+        Ok(RowUpdate {
+            rows_searched: searched.len(),
+            entries_added: total - before,
+        })
+    }
+}
+
+/// |x ∪ y| of two sorted slices without repeats.
+fn union_len(x: &[u32], y: &[u32]) -> usize {
+    let (mut i, mut j, mut k) = (0, 0, 0);
+    while i < x.len() && j < y.len() {
+        match x[i].cmp(&y[j]) {
+            core::cmp::Ordering::Less => i += 1,
+            core::cmp::Ordering::Greater => j += 1,
+            core::cmp::Ordering::Equal => {
+                i += 1;
+                j += 1;
+            }
+        }
+        k += 1;
+    }
+    k + (x.len() - i) + (y.len() - j)
+}
+
+/// Writes the sorted union of `v[old]` and `add` into `v[new]`, from the back, where
+/// `new.start >= old.start`, `new.end >= old.end` and `new` has the union's length.
+fn merge_back(
+    v: &mut [u32],
+    old: core::ops::Range<usize>,
+    add: &[u32],
+    new: core::ops::Range<usize>,
+) {
+    debug_assert!(new.start >= old.start && new.end >= old.end);
+    let (mut i, mut j, mut w) = (old.end, add.len(), new.end);
+    while i > old.start || j > 0 {
+        let take_old = if i == old.start {
+            false
+        } else if j == 0 {
+            true
+        } else {
+            v[i - 1] >= add[j - 1]
+        };
+        w -= 1;
+        if take_old {
+            let x = v[i - 1];
+            if j > 0 && add[j - 1] == x {
+                j -= 1;
+            }
+            i -= 1;
+            v[w] = x;
+        } else {
+            j -= 1;
+            v[w] = add[j];
+        }
+    }
+    debug_assert_eq!(w, new.start);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build_neighbor_list;
+
+    fn brute<const D: usize>(
+        points: &[[f64; D]],
+        reach: &[f64],
+        domain: &BoxDomain<D>,
+        a: usize,
+    ) -> Vec<u32> {
+        (0..points.len())
+            .filter(|&b| {
+                if b == a {
+                    return false;
+                }
+                let s = domain.separation(&points[a], &points[b]);
+                let r2: f64 = s.iter().map(|x| x * x).sum();
+                let c = reach[a].max(reach[b]);
+                r2 < c * c
+            })
+            .map(|b| b as u32)
+            .collect()
+    }
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Random points in a periodic cube, moved, with a few rows searched again: every row keeps
+    /// its old entries, the searched rows hold their exact neighbours at the new positions, the
+    /// other rows the searched particles within reach; sorted, no repeats, no self.
+    #[test]
+    fn searched_rows_are_complete_and_others_gain_them() {
+        let domain = BoxDomain::new([0.0; 3], [1.0; 3], [true; 3]);
+        let mut seed = 7u64;
+        let n = 600;
+        let mut points: Vec<[f64; 3]> = (0..n)
+            .map(|_| [lcg(&mut seed), lcg(&mut seed), lcg(&mut seed)])
+            .collect();
+        let h: Vec<f64> = (0..n).map(|_| 0.06 + 0.06 * lcg(&mut seed)).collect();
+        let mut list = build_neighbor_list(&points, &h, 1.0, domain).unwrap();
+        let old = list.clone();
+        for p in &mut points {
+            for x in p.iter_mut() {
+                *x = (*x + 0.05 * (lcg(&mut seed) - 0.5)).rem_euclid(1.0);
+            }
+        }
+        let redo: Vec<bool> = (0..n).map(|a| a % 7 == 3).collect();
+        let mut reach = h.clone();
+        for a in 0..n {
+            if redo[a] {
+                reach[a] *= 1.2;
+            } else {
+                reach[a] *= 0.9;
+            }
+        }
+        let update = list.update_rows(&points, &reach, &redo, domain).unwrap();
+        assert_eq!(update.rows_searched, redo.iter().filter(|&&r| r).count());
+        for a in 0..n {
+            let row = list.neighbors(a);
+            assert!(
+                row.windows(2).all(|w| w[0] < w[1]),
+                "row {a} sorted, no repeats"
+            );
+            assert!(!row.contains(&(a as u32)), "row {a} without itself");
+            for b in old.neighbors(a) {
+                assert!(row.contains(b), "row {a} keeps {b}");
+            }
+            let exact = brute(&points, &reach, &domain, a);
+            for &b in &exact {
+                if redo[a] || redo[b as usize] {
+                    assert!(row.contains(&b), "row {a} holds {b}");
+                }
+            }
+            // Nothing beyond the old row and the searched rows' pairs.
+            for &b in row {
+                let fresh = (redo[a] || redo[b as usize]) && exact.contains(&b);
+                assert!(
+                    fresh || old.neighbors(a).contains(&b),
+                    "row {a}: {b} from nowhere"
+                );
+            }
+        }
+        let total: usize = (0..n).map(|a| list.neighbors(a).len()).sum();
+        assert_eq!(total, list.total());
+        assert_eq!(update.entries_added, list.total() - old.total());
+    }
+
+    /// With every row searched on unmoved points, the update adds nothing to a full build.
+    #[test]
+    fn all_rows_on_the_same_points_change_nothing() {
+        let domain = BoxDomain::new([0.0; 2], [1.0; 2], [true, false]);
+        let mut seed = 3u64;
+        let n = 400;
+        let points: Vec<[f64; 2]> = (0..n).map(|_| [lcg(&mut seed), lcg(&mut seed)]).collect();
+        let h: Vec<f64> = (0..n).map(|_| 0.03 + 0.05 * lcg(&mut seed)).collect();
+        let mut list = build_neighbor_list(&points, &h, 1.0, domain).unwrap();
+        let old = list.clone();
+        let update = list
+            .update_rows(&points, &h, &vec![true; n], domain)
+            .unwrap();
+        assert_eq!(list, old);
+        assert_eq!(update.entries_added, 0);
+    }
+
+    /// A bad reach is named.
+    #[test]
+    fn a_bad_reach_is_an_error_naming_the_particle() {
+        let points = vec![[0.0], [0.1], [0.2]];
+        let mut list = build_neighbor_list(&points, &[0.15; 3], 1.0, BoxDomain::open()).unwrap();
+        let e = list
+            .update_rows(
+                &points,
+                &[0.15, f64::NAN, 0.15],
+                &[true, false, false],
+                BoxDomain::open(),
+            )
+            .unwrap_err();
+        assert!(matches!(
+            e,
+            NeighborError::BadSmoothingLength { particle: 1, .. }
+        ));
+    }
+}
