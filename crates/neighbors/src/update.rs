@@ -27,7 +27,9 @@ impl NeighborList {
     /// earlier searches are kept), and need not be symmetric any more: a caller that reads each
     /// row as "at least every pair within reach" (and tests the distance) is unaffected. The
     /// result does not depend on the number of threads. The rows are updated in place: beyond
-    /// the lists themselves, the call holds a k-d tree over the points and the new rows' entries.
+    /// the lists themselves, the call holds k-d trees over the points (one per class of
+    /// reaches within a factor 2, each queried at max(C_a, its largest reach)) and the new
+    /// rows' entries.
     pub fn update_rows<const D: usize>(
         &mut self,
         points: &[[f64; D]],
@@ -51,30 +53,57 @@ impl NeighborList {
         if searched.is_empty() {
             return Ok(RowUpdate::default());
         }
-        // Every b that can be within max(C_a, C_b) of a is within the largest reach.
-        let search = Search::new(points, domain, c_max)?;
+        // b can be within max(C_a, C_b) of a only within max(C_a, C_b). The points are split
+        // into classes of reach within a factor 2, each with its own tree queried at
+        // max(C_a, the class's largest reach): where reaches spread over decades (a blast
+        // wave's shell and the cold gas ahead of it), a short row does not wade through every
+        // point within the longest reach.
+        let c_min = reach.iter().copied().fold(f64::INFINITY, f64::min);
+        let c_redo = searched
+            .iter()
+            .map(|&a| reach[a as usize])
+            .fold(0.0f64, f64::max);
+        let class_of = |c: f64| ((c / c_min).log2().floor().max(0.0) as usize).min(63);
+        let n_classes = class_of(c_max) + 1;
+        let mut members: Vec<Vec<u32>> = vec![Vec::new(); n_classes];
+        for (b, &c) in reach.iter().enumerate() {
+            members[class_of(c)].push(b as u32);
+        }
+        let mut classes = Vec::new();
+        for m in members.into_iter().filter(|m| !m.is_empty()) {
+            let r_class = m.iter().map(|&b| reach[b as usize]).fold(0.0f64, f64::max);
+            let pts: Vec<[f64; D]> = m.iter().map(|&b| points[b as usize]).collect();
+            let search = Search::new(&pts, domain, r_class.max(c_redo))?;
+            classes.push((search, pts, m, r_class));
+        }
         let fresh: Vec<Vec<u32>> = searched
             .par_iter()
-            .map_init(Scratch::default, |scratch, &a| {
-                let a = a as usize;
-                let mut out = Vec::new();
-                search.within(points, &points[a], c_max, scratch, &mut out);
-                out.retain(|&b| {
-                    let b = b as usize;
-                    if b == a {
-                        return false;
+            .map_init(
+                || (Scratch::default(), Vec::new()),
+                |(scratch, found), &a| {
+                    let a = a as usize;
+                    let mut out = Vec::new();
+                    for (search, pts, index, r_class) in &classes {
+                        found.clear();
+                        search.within(pts, &points[a], reach[a].max(*r_class), scratch, found);
+                        out.extend(found.iter().map(|&k| index[k as usize]).filter(|&b| {
+                            let b = b as usize;
+                            if b == a {
+                                return false;
+                            }
+                            let s = domain.separation(&points[a], &points[b]);
+                            let r2: f64 = s.iter().map(|x| x * x).sum();
+                            let c = reach[a].max(reach[b]);
+                            r2 < c * c
+                        }));
                     }
-                    let s = domain.separation(&points[a], &points[b]);
-                    let r2: f64 = s.iter().map(|x| x * x).sum();
-                    let c = reach[a].max(reach[b]);
-                    r2 < c * c
-                });
-                out.sort_unstable();
-                out.dedup();
-                out
-            })
+                    out.sort_unstable();
+                    out.dedup();
+                    out
+                },
+            )
             .collect();
-        drop(search);
+        drop(classes);
         // What each row gains: a searched row its fresh entries; another row b the searched a
         // that found it (the fresh rows are symmetric among the searched ones already).
         let mut slot = vec![u32::MAX; n];
@@ -126,7 +155,11 @@ impl NeighborList {
         drop(lengths);
         let total = offsets[n];
         let before = self.indices.len();
-        self.indices.reserve_exact(total - before);
+        // Room for a few more updates beyond this one (an eighth more), so that a run that
+        // updates rows at every evaluation does not reallocate at every one.
+        if total > self.indices.capacity() {
+            self.indices.reserve_exact(total - before + total / 8);
+        }
         self.indices.resize(total, 0);
         // Every row grows or keeps its length, so each new range starts at or after its old
         // one: merging rows from the last to the first, each from its back, never overwrites
@@ -288,6 +321,52 @@ mod tests {
         let total: usize = (0..n).map(|a| list.neighbors(a).len()).sum();
         assert_eq!(total, list.total());
         assert_eq!(update.entries_added, list.total() - old.total());
+    }
+
+    /// Reaches spread over five factors of two (several reach classes, open box): the
+    /// searched rows hold exactly their pairs within max(C_a, C_b), in the short rows and
+    /// the long ones, and the other rows gain the searched particles within reach.
+    #[test]
+    fn rows_are_complete_where_the_reaches_spread_over_decades() {
+        let domain = BoxDomain::<2>::open();
+        let mut seed = 19u64;
+        let n = 800;
+        let points: Vec<[f64; 2]> = (0..n).map(|_| [lcg(&mut seed), lcg(&mut seed)]).collect();
+        let reach: Vec<f64> = (0..n).map(|_| 0.005 * 32f64.powf(lcg(&mut seed))).collect();
+        let mut list = build_neighbor_list(&points, &reach, 1.0, domain).unwrap();
+        let old = list.clone();
+        // Every third row searched, on the same points: nothing may be lost or invented.
+        let redo: Vec<bool> = (0..n).map(|a| a % 3 == 0).collect();
+        list.update_rows(&points, &reach, &redo, domain).unwrap();
+        assert_eq!(list, old, "the lists were exact already");
+        // With the searched rows' reaches doubled, they hold their exact pairs.
+        let mut wider = reach.clone();
+        for a in 0..n {
+            if redo[a] {
+                wider[a] *= 2.0;
+            }
+        }
+        list.update_rows(&points, &wider, &redo, domain).unwrap();
+        for a in 0..n {
+            let exact = brute(&points, &wider, &domain, a);
+            let row = list.neighbors(a);
+            for &b in &exact {
+                if redo[a] || redo[b as usize] {
+                    assert!(row.contains(&b), "row {a} holds {b}");
+                }
+            }
+            if redo[a] {
+                let mut want: Vec<u32> = exact.clone();
+                want.extend_from_slice(old.neighbors(a));
+                want.sort_unstable();
+                want.dedup();
+                assert_eq!(
+                    row,
+                    &want[..],
+                    "row {a}: its exact pairs and its old entries"
+                );
+            }
+        }
     }
 
     /// With every row searched on unmoved points, the update adds nothing to a full build.
