@@ -16,8 +16,15 @@ use grsph::metric::KerrSchild;
 use grsph::sph::{FullDissipation, IdealGas, SphParams, State};
 type System3 = grsph::sph::Sph<KerrSchild, QuinticSpline, IdealGas, FullDissipation, 3>;
 
-fn cloud(skin: f64) -> (System3, State) {
-    let (pos, nu, prim) = random_cloud::<3>(5, 1500, [8.0, 0.0, 0.0], 2.0, 3.0);
+/// A random cloud near a Kerr hole; with `fast`, one particle in 150 moves at W = 4.
+fn cloud(skin: f64, n: usize, w_max: f64, fast: bool) -> (System3, State) {
+    let seed = if fast { 11 } else { 5 };
+    let (pos, nu, mut prim) = random_cloud::<3>(seed, n, [8.0, 0.0, 0.0], 2.0, w_max);
+    if fast {
+        for p in prim.iter_mut().step_by(150) {
+            p.w = 4.0;
+        }
+    }
     build(
         KerrSchild::new(1.0, 0.9).unwrap(),
         QuinticSpline,
@@ -34,6 +41,36 @@ fn cloud(skin: f64) -> (System3, State) {
     )
 }
 
+/// `steps` SSP-RK3 steps with the first stage's rates from the loop's own evaluation (lists
+/// forgotten before each when `fresh`): each evaluation's rates, the final state and h, bitwise.
+fn rk3_steps(
+    sys: &mut System3,
+    st: &mut State,
+    steps: usize,
+    fresh: bool,
+) -> (Vec<Vec<u64>>, Vec<u64>, Vec<f64>) {
+    let control = TimestepControl::Adaptive {
+        courant: 0.3,
+        accel: 0.0,
+        max: 1.0,
+    };
+    let mut out = State::zeros(st.len());
+    let mut ws = Workspace::new(st);
+    let mut t = 0.0;
+    let mut rates = Vec::new();
+    for _ in 0..steps {
+        if fresh {
+            sys.invalidate_neighbour_lists();
+        }
+        sys.rhs(t, st, &mut out).unwrap();
+        rates.push(bits(&out));
+        let dt = sys.timestep(&out, &control);
+        ssp_rk3_from(sys, t, dt, st, &mut ws, Some(&out)).unwrap();
+        t += dt;
+    }
+    (rates, bits(st), sys.derived.h.clone())
+}
+
 fn bits(s: &State) -> Vec<u64> {
     s.arrays()
         .iter()
@@ -43,30 +80,11 @@ fn bits(s: &State) -> Vec<u64> {
 
 #[test]
 fn reused_lists_and_any_skin_give_bitwise_the_rates_of_fresh_lists() {
-    let control = TimestepControl::Adaptive {
-        courant: 0.3,
-        accel: 0.0,
-        max: 1.0,
-    };
     // Three steps with the lists reused where valid; the same steps with the lists rebuilt
     // before every evaluation; and with skins of 0 (rebuilt almost always) and 0.6.
     let run = |skin: f64, fresh: bool| {
-        let (mut sys, mut st) = cloud(skin);
-        let mut out = State::zeros(st.len());
-        let mut ws = Workspace::new(&st);
-        let mut t = 0.0;
-        let mut rates = Vec::new();
-        for _ in 0..3 {
-            if fresh {
-                sys.invalidate_neighbour_lists();
-            }
-            sys.rhs(t, &st, &mut out).unwrap();
-            rates.push(bits(&out));
-            let dt = sys.timestep(&out, &control);
-            ssp_rk3_from(&mut sys, t, dt, &mut st, &mut ws, Some(&out)).unwrap();
-            t += dt;
-        }
-        (rates, bits(&st), sys.derived.h.clone())
+        let (mut sys, mut st) = cloud(skin, 1500, 3.0, false);
+        rk3_steps(&mut sys, &mut st, 3, fresh)
     };
     let reference = run(0.15, true);
     for (skin, fresh) in [(0.15, false), (0.0, false), (0.6, false)] {
@@ -83,51 +101,15 @@ fn reused_lists_and_any_skin_give_bitwise_the_rates_of_fresh_lists() {
 /// every evaluation.
 #[test]
 fn a_few_fast_particles_rebuild_their_own_rows_and_change_no_result() {
-    let control = TimestepControl::Adaptive {
-        courant: 0.3,
-        accel: 0.0,
-        max: 1.0,
-    };
     let n = 1500;
     let run = |fresh: bool| {
-        let (pos, nu, mut prim) = random_cloud::<3>(11, n, [8.0, 0.0, 0.0], 2.0, 1.02);
-        for (a, p) in prim.iter_mut().enumerate() {
-            if a % 150 == 7 {
-                p.w = 4.0;
-            }
-        }
-        let (mut sys, mut st) = build::<_, _, _, FullDissipation, 3>(
-            KerrSchild::new(1.0, 0.9).unwrap(),
-            QuinticSpline,
-            IdealGas { gamma: 5.0 / 3.0 },
-            SphParams {
-                eta: 1.0,
-                ..SphParams::default()
-            },
-            &pos,
-            nu,
-            &prim,
-            0.3,
-        );
-        let mut out = State::zeros(st.len());
-        let mut ws = Workspace::new(&st);
-        let mut t = 0.0;
-        let mut rates = Vec::new();
+        let (mut sys, mut st) = cloud(0.15, n, 1.02, true);
         let c0 = grsph::sph::passes::counts();
-        for _ in 0..6 {
-            if fresh {
-                sys.invalidate_neighbour_lists();
-            }
-            sys.rhs(t, &st, &mut out).unwrap();
-            rates.push(bits(&out));
-            let dt = sys.timestep(&out, &control);
-            ssp_rk3_from(&mut sys, t, dt, &mut st, &mut ws, Some(&out)).unwrap();
-            t += dt;
-        }
+        let r = rk3_steps(&mut sys, &mut st, 6, fresh);
         let c1 = grsph::sph::passes::counts();
         let rebuilds = c1.neighbour_rebuilds - c0.neighbour_rebuilds;
         let rows = c1.neighbour_rows_rebuilt - c0.neighbour_rows_rebuilt;
-        ((rates, bits(&st), sys.derived.h.clone()), rebuilds, rows)
+        (r, rebuilds, rows)
     };
     let (reference, _, _) = run(true);
     let (reused, rebuilds, rows) = run(false);

@@ -86,16 +86,12 @@ impl NeighborList {
                     for (search, pts, index, r_class) in &classes {
                         found.clear();
                         search.within(pts, &points[a], reach[a].max(*r_class), scratch, found);
-                        out.extend(found.iter().map(|&k| index[k as usize]).filter(|&b| {
-                            let b = b as usize;
-                            if b == a {
-                                return false;
-                            }
-                            let s = domain.separation(&points[a], &points[b]);
-                            let r2: f64 = s.iter().map(|x| x * x).sum();
-                            let c = reach[a].max(reach[b]);
-                            r2 < c * c
-                        }));
+                        out.extend(
+                            found
+                                .iter()
+                                .map(|&k| index[k as usize])
+                                .filter(|&b| in_reach(points, reach, &domain, a, b as usize)),
+                        );
                     }
                     out.sort_unstable();
                     out.dedup();
@@ -180,6 +176,23 @@ impl NeighborList {
     }
 }
 
+/// Whether b != a lies within max(C_a, C_b) of a (minimum image on periodic axes).
+fn in_reach<const D: usize>(
+    points: &[[f64; D]],
+    reach: &[f64],
+    domain: &BoxDomain<D>,
+    a: usize,
+    b: usize,
+) -> bool {
+    if b == a {
+        return false;
+    }
+    let s = domain.separation(&points[a], &points[b]);
+    let r2: f64 = s.iter().map(|x| x * x).sum();
+    let c = reach[a].max(reach[b]);
+    r2 < c * c
+}
+
 /// |x ∪ y| of two sorted slices without repeats.
 fn union_len(x: &[u32], y: &[u32]) -> usize {
     let (mut i, mut j, mut k) = (0, 0, 0);
@@ -242,16 +255,9 @@ mod tests {
         domain: &BoxDomain<D>,
         a: usize,
     ) -> Vec<u32> {
+        // Every pair tested: the search's result without the search.
         (0..points.len())
-            .filter(|&b| {
-                if b == a {
-                    return false;
-                }
-                let s = domain.separation(&points[a], &points[b]);
-                let r2: f64 = s.iter().map(|x| x * x).sum();
-                let c = reach[a].max(reach[b]);
-                r2 < c * c
-            })
+            .filter(|&b| in_reach(points, reach, domain, a, b))
             .map(|b| b as u32)
             .collect()
     }
