@@ -40,11 +40,6 @@ fn a_step_without_a_list_rebuild_allocates_nothing() {
     // Skin 0.5 and short steps: the cloud (W up to 3) moves too little to use up the skin,
     // so the measured steps run on reused lists.
     let (mut sys, mut st) = cloud(0.5);
-    // Every rebuild a full one: after the start-up build from a guessed h (0.3 for all), most
-    // lists are left with almost no margin, and with partial rebuilds (the default) they then
-    // fail one or two at a time, each a rebuild of its own rows, in every step (measured: 1-2
-    // rows per step). This test is of steps without a rebuild.
-    sys.set_partial_rebuilds(false);
     let control = TimestepControl::Fixed(1e-3);
     let mut out = State::zeros(st.len());
     let mut ws = Workspace::new(&st);

@@ -142,7 +142,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 let dt = t - self.density_times[a];
                 d.n_comp[a] += dt * d.dn_dt[a];
                 if rates_valid {
-                    predict_one(&mut d.h[a], -dt / D as f64, self.h_rates.rate[a]);
+                    d.h[a] = carried_h::<D>(d.h[a], dt, self.h_rates.rate[a]);
                 }
             }
         }
@@ -156,11 +156,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         list_h.clear();
         let rates_valid = self.h_rates.time.is_some() && self.h_rates.rate.len() == self.len();
         for (a, &h) in self.derived.h.iter().enumerate() {
-            let mut c = h;
-            if rates_valid && !self.active[a] {
-                let dt = t - self.density_times[a];
-                predict_one(&mut c, -dt / D as f64, self.h_rates.rate[a]);
-            }
+            let c = if rates_valid && !self.active[a] {
+                carried_h::<D>(h, t - self.density_times[a], self.h_rates.rate[a])
+            } else {
+                h
+            };
             list_h.push(c.max(h));
         }
         self.list_h = list_h;
@@ -323,4 +323,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize>
     fn for_each_neighbour(&self, a: usize, f: &mut dyn FnMut(usize)) {
         self.sys.for_each_neighbour(a, f);
     }
+}
+
+/// An inactive particle's h carried over `dt` along its density rate `rate` = d ln N / dt
+/// ([`Sph::predicted_h`]'s rule, h ~ N^(-1/D)): the h its list must cover and the pair loop
+/// reads.
+fn carried_h<const D: usize>(h: f64, dt: f64, rate: f64) -> f64 {
+    let mut c = h;
+    predict_one(&mut c, -dt / D as f64, rate);
+    c
 }

@@ -54,9 +54,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let support = K::SUPPORT;
         let mut rebuilt = 0;
         let mut rows_rebuilt = false;
+        // After a full rebuild in this call (the start-up build, from guessed h), the lists of
+        // the particles that converged may be left with almost no margin: partial rebuilds
+        // would then follow one or two rows at a time in every later step. Such a call
+        // rebuilds all lists again.
+        let mut full_this_call = false;
         for attempt in 0..16 {
             let mut fresh = std::mem::take(&mut rows_rebuilt);
             if !self.cache.valid_for(n) {
+                full_this_call = true;
                 // Each further rebuild within one call widens the reach by 1.25: a root far
                 // above the previous h (start-up guesses, skin 0) is then reached in a few.
                 self.rebuild_candidates(1.25f64.powi(rebuilt))?;
@@ -91,12 +97,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             let mut grow = false;
             for (a, sol) in work.iter().enumerate() {
                 match sol.status {
-                    HStatus::Converged => {
-                        if !self.list_h.is_empty() && !self.covers(a, self.list_h[a], d_max) {
-                            grow = true;
-                        }
+                    HStatus::Converged | HStatus::NeedReach | HStatus::Pending => {
+                        grow |= self.list_fails(a, sol, d_max);
                     }
-                    HStatus::NeedReach | HStatus::Pending => grow = true,
                     HStatus::NoRoot => {
                         return Err(SphError::Density {
                             particle: a,
@@ -131,12 +134,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 let redo: Vec<bool> = work
                     .iter()
                     .enumerate()
-                    .map(|(a, sol)| {
-                        sol.status != HStatus::Converged
-                            || (!self.list_h.is_empty() && !self.covers(a, self.list_h[a], d_max))
-                    })
+                    .map(|(a, sol)| self.list_fails(a, sol, d_max))
                     .collect();
-                if self.rows_fit(&redo) {
+                if !full_this_call && self.rows_fit(&redo) {
                     self.rebuild_rows(&redo, 1.25f64.powi(rebuilt))?;
                     rebuilt += 1;
                     rows_rebuilt = true;
@@ -215,6 +215,14 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let rows = self.len() as u64;
         crate::passes::bump(|c| c.neighbour_rows_rebuilt += rows);
         Ok(())
+    }
+
+    /// Whether particle a's list must be rebuilt after its h-N iteration ended in `sol`: the
+    /// iteration left the list, or (individual time steps) the list no longer covers the h an
+    /// inactive particle is carried to.
+    fn list_fails(&self, a: usize, sol: &HSolution, d_max: f64) -> bool {
+        sol.status != HStatus::Converged
+            || (!self.list_h.is_empty() && !self.covers(a, self.list_h[a], d_max))
     }
 
     /// Whether particle a's list covers a support of radius R h at the current positions:
