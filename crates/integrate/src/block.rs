@@ -466,7 +466,7 @@ impl<S: ParticleState> Drifts<'_, S> {
         self.xs.copy_positions_where(self.starting, yh);
         f.drift_rates_where(t + tick as f64 * unit, yh, self.starting, &mut self.ws.k)
             .map_err(StepError::Rhs)?;
-        self.v0.copy_where(self.starting, &self.ws.k);
+        self.v0.copy_positions_where(self.starting, &self.ws.k);
         for gi in 0..self.ends.len() {
             let end = self.ends[gi];
             let h = 0.5 * (end - tick) as f64 * unit;
@@ -495,7 +495,7 @@ impl<S: ParticleState> Drifts<'_, S> {
                 Ok(if iterate { change } else { 0.0 })
             })?;
             self.xe.copy_positions_where(g, &ws.y2);
-            self.v1.copy_where(g, &ws.k);
+            self.v1.copy_positions_where(g, &ws.k);
         }
         Ok(())
     }

@@ -4,6 +4,10 @@
 use crate::{BoxDomain, NeighborError, NeighborList, Scratch, Search, check_points};
 use rayon::prelude::*;
 
+/// Up to this many rows, [`NeighborList::update_rows`] tests every point against each row
+/// instead of building k-d trees over all points (see `docs/performance.md` for the measurement).
+const BRUTE_ROWS: usize = 32;
+
 /// What [`NeighborList::update_rows`] did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RowUpdate {
@@ -27,9 +31,9 @@ impl NeighborList {
     /// earlier searches are kept), and need not be symmetric any more: a caller that reads each
     /// row as "at least every pair within reach" (and tests the distance) is unaffected. The
     /// result does not depend on the number of threads. The rows are updated in place: beyond
-    /// the lists themselves, the call holds k-d trees over the points (one per class of
-    /// reaches within a factor 2, each queried at max(C_a, its largest reach)) and the new
-    /// rows' entries.
+    /// the lists themselves, the call holds the new rows' entries and, for more than
+    /// `BRUTE_ROWS` rows, k-d trees over the points (one per class of reaches within a
+    /// factor 2, each queried at max(C_a, its largest reach)); fewer rows test every point.
     pub fn update_rows<const D: usize>(
         &mut self,
         points: &[[f64; D]],
@@ -53,53 +57,20 @@ impl NeighborList {
         if searched.is_empty() {
             return Ok(RowUpdate::default());
         }
-        // b can be within max(C_a, C_b) of a only within max(C_a, C_b). The points are split
-        // into classes of reach within a factor 2, each with its own tree queried at
-        // max(C_a, the class's largest reach): where reaches spread over decades (a blast
-        // wave's shell and the cold gas ahead of it), a short row does not wade through every
-        // point within the longest reach.
-        let c_min = reach.iter().copied().fold(f64::INFINITY, f64::min);
-        let c_redo = searched
-            .iter()
-            .map(|&a| reach[a as usize])
-            .fold(0.0f64, f64::max);
-        let class_of = |c: f64| ((c / c_min).log2().floor().max(0.0) as usize).min(63);
-        let n_classes = class_of(c_max) + 1;
-        let mut members: Vec<Vec<u32>> = vec![Vec::new(); n_classes];
-        for (b, &c) in reach.iter().enumerate() {
-            members[class_of(c)].push(b as u32);
-        }
-        let mut classes = Vec::new();
-        for m in members.into_iter().filter(|m| !m.is_empty()) {
-            let r_class = m.iter().map(|&b| reach[b as usize]).fold(0.0f64, f64::max);
-            let pts: Vec<[f64; D]> = m.iter().map(|&b| points[b as usize]).collect();
-            let search = Search::new(&pts, domain, r_class.max(c_redo))?;
-            classes.push((search, pts, m, r_class));
-        }
-        let fresh: Vec<Vec<u32>> = searched
-            .par_iter()
-            .map_init(
-                || (Scratch::default(), Vec::new()),
-                |(scratch, found), &a| {
-                    let a = a as usize;
-                    let mut out = Vec::new();
-                    for (search, pts, index, r_class) in &classes {
-                        found.clear();
-                        search.within(pts, &points[a], reach[a].max(*r_class), scratch, found);
-                        out.extend(
-                            found
-                                .iter()
-                                .map(|&k| index[k as usize])
-                                .filter(|&b| in_reach(points, reach, &domain, a, b as usize)),
-                        );
-                    }
-                    out.sort_unstable();
-                    out.dedup();
-                    out
-                },
-            )
-            .collect();
-        drop(classes);
+        let fresh: Vec<Vec<u32>> = if searched.len() <= BRUTE_ROWS {
+            // A few rows: every point tested, no tree built (the trees' construction, over all
+            // points, would cost more than the rows' own tests).
+            searched
+                .par_iter()
+                .map(|&a| {
+                    (0..n as u32)
+                        .filter(|&b| in_reach(points, reach, &domain, a as usize, b as usize))
+                        .collect()
+                })
+                .collect()
+        } else {
+            search_rows(points, reach, &searched, domain, c_max)?
+        };
         // What each row gains: a searched row its fresh entries; another row b the searched a
         // that found it (the fresh rows are symmetric among the searched ones already).
         let mut slot = vec![u32::MAX; n];
@@ -137,18 +108,21 @@ impl NeighborList {
                 &added[add_count[a]..add_count[a + 1]]
             }
         };
-        // New row lengths (the sizes of the unions), then the new offsets.
+        // New offsets: a row without gains keeps its length, the others take the sizes of the
+        // unions.
         let old_offsets = std::mem::take(&mut self.offsets);
-        let lengths: Vec<usize> = (0..n)
-            .into_par_iter()
-            .map(|a| union_len(&self.indices[old_offsets[a]..old_offsets[a + 1]], gain(a)))
-            .collect();
         let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0usize);
-        for &l in &lengths {
-            offsets.push(offsets.last().copied().unwrap_or(0) + l);
+        for a in 0..n {
+            let old = &self.indices[old_offsets[a]..old_offsets[a + 1]];
+            let g = gain(a);
+            let l = if g.is_empty() {
+                old.len()
+            } else {
+                union_len(old, g)
+            };
+            offsets.push(offsets[a] + l);
         }
-        drop(lengths);
         let total = offsets[n];
         let before = self.indices.len();
         // Room for a few more updates beyond this one (an eighth more), so that a run that
@@ -159,14 +133,26 @@ impl NeighborList {
         self.indices.resize(total, 0);
         // Every row grows or keeps its length, so each new range starts at or after its old
         // one: merging rows from the last to the first, each from its back, never overwrites
-        // an entry not yet read.
-        for a in (0..n).rev() {
-            merge_back(
-                &mut self.indices,
-                old_offsets[a]..old_offsets[a + 1],
-                gain(a),
-                offsets[a]..offsets[a + 1],
-            );
+        // an entry not yet read. A run of rows without gains moves as one block; below the
+        // first row with a gain nothing moves.
+        let mut a = n;
+        while a > 0 && offsets[a] != old_offsets[a] {
+            if gain(a - 1).is_empty() {
+                let hi = a;
+                while a > 0 && gain(a - 1).is_empty() && offsets[a] != old_offsets[a] {
+                    a -= 1;
+                }
+                self.indices
+                    .copy_within(old_offsets[a]..old_offsets[hi], offsets[a]);
+            } else {
+                a -= 1;
+                merge_back(
+                    &mut self.indices,
+                    old_offsets[a]..old_offsets[a + 1],
+                    gain(a),
+                    offsets[a]..offsets[a + 1],
+                );
+            }
         }
         self.offsets = offsets;
         Ok(RowUpdate {
@@ -174,6 +160,64 @@ impl NeighborList {
             entries_added: total - before,
         })
     }
+}
+
+/// The rows of the particles `searched` (sorted, without repeats: every b != a within
+/// max(C_a, C_b) of a), from k-d trees over the points, one per class of reaches.
+fn search_rows<const D: usize>(
+    points: &[[f64; D]],
+    reach: &[f64],
+    searched: &[u32],
+    domain: BoxDomain<D>,
+    c_max: f64,
+) -> Result<Vec<Vec<u32>>, NeighborError> {
+    // b can be within max(C_a, C_b) of a only within max(C_a, C_b). The points are split
+    // into classes of reach within a factor 2, each with its own tree queried at
+    // max(C_a, the class's largest reach): where reaches spread over decades (a blast
+    // wave's shell and the cold gas ahead of it), a short row does not wade through every
+    // point within the longest reach.
+    let c_min = reach.iter().copied().fold(f64::INFINITY, f64::min);
+    let c_redo = searched
+        .iter()
+        .map(|&a| reach[a as usize])
+        .fold(0.0f64, f64::max);
+    let class_of = |c: f64| ((c / c_min).log2().floor().max(0.0) as usize).min(63);
+    let n_classes = class_of(c_max) + 1;
+    let mut members: Vec<Vec<u32>> = vec![Vec::new(); n_classes];
+    for (b, &c) in reach.iter().enumerate() {
+        members[class_of(c)].push(b as u32);
+    }
+    let mut classes = Vec::new();
+    for m in members.into_iter().filter(|m| !m.is_empty()) {
+        let r_class = m.iter().map(|&b| reach[b as usize]).fold(0.0f64, f64::max);
+        let pts: Vec<[f64; D]> = m.iter().map(|&b| points[b as usize]).collect();
+        let search = Search::new(&pts, domain, r_class.max(c_redo))?;
+        classes.push((search, pts, m, r_class));
+    }
+    let fresh: Vec<Vec<u32>> = searched
+        .par_iter()
+        .map_init(
+            || (Scratch::default(), Vec::new()),
+            |(scratch, found), &a| {
+                let a = a as usize;
+                let mut out = Vec::new();
+                for (search, pts, index, r_class) in &classes {
+                    found.clear();
+                    search.within(pts, &points[a], reach[a].max(*r_class), scratch, found);
+                    out.extend(
+                        found
+                            .iter()
+                            .map(|&k| index[k as usize])
+                            .filter(|&b| in_reach(points, reach, &domain, a, b as usize)),
+                    );
+                }
+                out.sort_unstable();
+                out.dedup();
+                out
+            },
+        )
+        .collect();
+    Ok(fresh)
 }
 
 /// Whether b != a lies within max(C_a, C_b) of a (minimum image on periodic axes).
@@ -274,6 +318,15 @@ mod tests {
     /// other rows the searched particles within reach; sorted, no repeats, no self.
     #[test]
     fn searched_rows_are_complete_and_others_gain_them() {
+        // Many rows (the k-d trees), a few scattered ones and a few at the ends (every point
+        // tested; rows moved as blocks).
+        check_update(|a| a % 7 == 3);
+        const { assert!(600 / 7 > BRUTE_ROWS) };
+        check_update(|a| a % 50 == 3);
+        check_update(|a| !(3..597).contains(&a));
+    }
+
+    fn check_update(pick: impl Fn(usize) -> bool) {
         let domain = BoxDomain::new([0.0; 3], [1.0; 3], [true; 3]);
         let mut seed = 7u64;
         let n = 600;
@@ -288,7 +341,7 @@ mod tests {
                 *x = (*x + 0.05 * (lcg(&mut seed) - 0.5)).rem_euclid(1.0);
             }
         }
-        let redo: Vec<bool> = (0..n).map(|a| a % 7 == 3).collect();
+        let redo: Vec<bool> = (0..n).map(pick).collect();
         let mut reach = h.clone();
         for a in 0..n {
             if redo[a] {

@@ -250,9 +250,16 @@ impl grsph_integrate::ParticleState for State {
     }
 
     fn kick_each(&mut self, w: &[f64], rate: &Self) {
-        for (dst, src) in self.arrays_mut().into_iter().zip(rate.arrays()).skip(3) {
-            for ((d, s), &w) in dst.iter_mut().zip(src).zip(w) {
-                if w != 0.0 {
+        // Runs of nonzero weights (often the active particles alone): w = 0 leaves d as it is.
+        let mut dst = self.arrays_mut();
+        let src = rate.arrays();
+        for r in Runs::new(w.len(), |a| w[a] != 0.0) {
+            for (d, s) in dst.iter_mut().zip(src).skip(3) {
+                for ((d, s), w) in d[r.clone()]
+                    .iter_mut()
+                    .zip(&s[r.clone()])
+                    .zip(&w[r.clone()])
+                {
                     *d += w * s;
                 }
             }
@@ -260,19 +267,22 @@ impl grsph_integrate::ParticleState for State {
     }
 
     fn copy_where(&mut self, mask: &[bool], src: &Self) {
-        for (dst, src) in self.arrays_mut().into_iter().zip(src.arrays()) {
-            for ((d, s), &m) in dst.iter_mut().zip(src).zip(mask) {
-                if m {
-                    *d = *s;
-                }
+        let (mut dst, src) = (self.arrays_mut(), src.arrays());
+        for r in Runs::new(mask.len(), |a| mask[a]) {
+            for (d, s) in dst.iter_mut().zip(src) {
+                d[r.clone()].copy_from_slice(&s[r.clone()]);
             }
         }
     }
 
     fn drift_each(&mut self, w: &[f64], rate: &Self) {
-        for k in 0..3 {
-            for ((d, s), &w) in self.x[k].iter_mut().zip(&rate.x[k]).zip(w) {
-                if w != 0.0 {
+        for r in Runs::new(w.len(), |a| w[a] != 0.0) {
+            for (d, s) in self.x.iter_mut().zip(&rate.x) {
+                for ((d, s), w) in d[r.clone()]
+                    .iter_mut()
+                    .zip(&s[r.clone()])
+                    .zip(&w[r.clone()])
+                {
                     *d += w * s;
                 }
             }
@@ -280,11 +290,9 @@ impl grsph_integrate::ParticleState for State {
     }
 
     fn copy_positions_where(&mut self, mask: &[bool], src: &Self) {
-        for k in 0..3 {
-            for ((d, s), &m) in self.x[k].iter_mut().zip(&src.x[k]).zip(mask) {
-                if m {
-                    *d = *s;
-                }
+        for r in Runs::new(mask.len(), |a| mask[a]) {
+            for (d, s) in self.x.iter_mut().zip(&src.x) {
+                d[r.clone()].copy_from_slice(&s[r.clone()]);
             }
         }
     }
@@ -298,10 +306,10 @@ impl grsph_integrate::ParticleState for State {
         w2: &[f64],
         r2: &Self,
     ) {
-        for k in 0..3 {
-            let (x, b, v1, v2) = (&mut self.x[k], &base.x[k], &r1.x[k], &r2.x[k]);
-            for a in 0..x.len() {
-                if mask[a] {
+        for r in Runs::new(mask.len(), |a| mask[a]) {
+            for k in 0..3 {
+                let (x, b, v1, v2) = (&mut self.x[k], &base.x[k], &r1.x[k], &r2.x[k]);
+                for a in r.clone() {
                     x[a] = b[a] + w1[a] * v1[a] + w2[a] * v2[a];
                 }
             }
@@ -310,9 +318,9 @@ impl grsph_integrate::ParticleState for State {
 
     fn position_diff_where(&self, mask: &[bool], other: &Self) -> f64 {
         let mut d = 0.0f64;
-        for k in 0..3 {
-            for a in 0..self.x[k].len() {
-                if mask[a] {
+        for r in Runs::new(mask.len(), |a| mask[a]) {
+            for k in 0..3 {
+                for a in r.clone() {
                     d = d.max((self.x[k][a] - other.x[k][a]).abs());
                 }
             }
@@ -354,6 +362,33 @@ impl grsph_integrate::SplitState for State {
     }
 }
 
+/// The runs of consecutive particles a with `pick(a)`, as index ranges in increasing order
+/// (the masked updates of [`grsph_integrate::ParticleState`] work on whole runs: the active
+/// particles of a Morton-ordered set come in runs).
+struct Runs<F> {
+    len: usize,
+    pick: F,
+    at: usize,
+}
+
+impl<F: Fn(usize) -> bool> Runs<F> {
+    fn new(len: usize, pick: F) -> Self {
+        Self { len, pick, at: 0 }
+    }
+}
+
+impl<F: Fn(usize) -> bool> Iterator for Runs<F> {
+    type Item = core::ops::Range<usize>;
+    fn next(&mut self) -> Option<Self::Item> {
+        let lo = (self.at..self.len).find(|&a| (self.pick)(a))?;
+        let hi = (lo..self.len)
+            .find(|&a| !(self.pick)(a))
+            .unwrap_or(self.len);
+        self.at = hi;
+        Some(lo..hi)
+    }
+}
+
 fn max_diff<'a>(
     a: impl Iterator<Item = &'a Vec<f64>>,
     b: impl Iterator<Item = &'a Vec<f64>>,
@@ -365,4 +400,86 @@ fn max_diff<'a>(
         }
     }
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grsph_integrate::ParticleState;
+
+    fn filled(n: usize, seed: f64) -> State {
+        let mut s = State::zeros(n);
+        for (k, a) in s.arrays_mut().into_iter().enumerate() {
+            for (i, x) in a.iter_mut().enumerate() {
+                *x = seed + (k * 31 + i) as f64 * 0.37;
+            }
+        }
+        s
+    }
+
+    /// The masked updates, which work on runs of particles, against the element-by-element
+    /// definitions (exact: each element is the same single operation).
+    #[test]
+    fn masked_updates_are_those_of_each_particle() {
+        let n = 23;
+        let (base, src, r2) = (filled(n, 1.0), filled(n, -2.5), filled(n, 0.25));
+        let mask: Vec<bool> = (0..n).map(|a| a % 5 < 2 || a == n - 1).collect();
+        let w: Vec<f64> = (0..n)
+            .map(|a| if mask[a] { 0.1 * a as f64 - 0.3 } else { 0.0 })
+            .collect();
+        let w2: Vec<f64> = (0..n).map(|a| 0.05 * a as f64).collect();
+        let moved = |f: &dyn Fn(&mut State)| {
+            let mut s = base.clone();
+            f(&mut s);
+            s
+        };
+        let each = |f: &dyn Fn(usize, usize, &mut f64)| {
+            let mut s = base.clone();
+            for (k, arr) in s.arrays_mut().into_iter().enumerate() {
+                for (a, x) in arr.iter_mut().enumerate() {
+                    f(k, a, x);
+                }
+            }
+            s
+        };
+        let v = |s: &State, k: usize, a: usize| s.arrays()[k][a];
+        assert_eq!(
+            moved(&|s| s.copy_where(&mask, &src)),
+            each(&|k, a, x| if mask[a] {
+                *x = v(&src, k, a)
+            })
+        );
+        assert_eq!(
+            moved(&|s| s.copy_positions_where(&mask, &src)),
+            each(&|k, a, x| if mask[a] && k < 3 {
+                *x = v(&src, k, a)
+            })
+        );
+        assert_eq!(
+            moved(&|s| s.kick_each(&w, &src)),
+            each(&|k, a, x| if w[a] != 0.0 && k >= 3 {
+                *x += w[a] * v(&src, k, a)
+            })
+        );
+        assert_eq!(
+            moved(&|s| s.drift_each(&w, &src)),
+            each(&|k, a, x| if w[a] != 0.0 && k < 3 {
+                *x += w[a] * v(&src, k, a)
+            })
+        );
+        assert_eq!(
+            moved(&|s| s.set_positions_each(&mask, &src, &w, &r2, &w2, &base)),
+            each(&|k, a, x| if mask[a] && k < 3 {
+                *x = v(&src, k, a) + w[a] * v(&r2, k, a) + w2[a] * v(&base, k, a)
+            })
+        );
+        let d = (0..n)
+            .filter(|&a| mask[a])
+            .flat_map(|a| (0..3).map(move |k| (k, a)))
+            .map(|(k, a)| (v(&base, k, a) - v(&src, k, a)).abs())
+            .fold(0.0f64, f64::max);
+        assert_eq!(base.position_diff_where(&mask, &src).to_bits(), d.to_bits());
+        let none = vec![false; n];
+        assert_eq!(moved(&|s| s.copy_where(&none, &src)), base);
+    }
 }

@@ -57,6 +57,10 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     cache: CandidateCache<D>,
     h_work: Work<HSolution>,
     prim_work: Work<Result<PrimOut, SphError>>,
+    /// Scratch of [`Sph::drift_rates_where`]: the masked particles, and their velocities or
+    /// failures.
+    drift_rows: Vec<u32>,
+    drift_res: Work<Result<[f64; 3], SphError>>,
     /// Scratch rates for the primitives pass that ends a leapfrog step.
     finish_work: State,
     /// The time of the last density pass of [`Sph::rhs`]: `derived.n_comp` and
@@ -67,8 +71,8 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     density_times: Vec<f64>,
     /// The particles whose rates the evaluation in progress computes (empty: all).
     active: Vec<bool>,
-    /// The particles the evaluation in progress reads: the active ones and every candidate
-    /// in their lists (empty: all).
+    /// The particles the evaluation in progress reads: the active ones and every inactive one
+    /// within an active one's support (empty: all; see `Sph::mark_touched`).
     touched: Vec<bool>,
     /// The touched inactive particles' own h and N, put back after the evaluation (it reads
     /// them carried to its time).
@@ -168,6 +172,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             cache: CandidateCache::default(),
             h_work: Work::default(),
             prim_work: Work::default(),
+            drift_rows: Vec::new(),
+            drift_res: Work::default(),
             finish_work: State::default(),
             density_time: 0.0,
             density_times: Vec::new(),

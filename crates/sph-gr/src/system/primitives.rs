@@ -279,50 +279,78 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             });
         }
         out.resize(n);
+        let (mut rows, mut res) = (
+            std::mem::take(&mut self.drift_rows),
+            std::mem::take(&mut self.drift_res.0),
+        );
         let this = &*self;
         let times = &this.density_times;
-        let [x0, x1, x2] = &mut out.x;
-        // Written straight into the rates (no per-particle buffer); of several failures the
-        // first in index order is reported, whatever the threads.
-        let failed = x0
-            .par_iter_mut()
-            .zip(x1.par_iter_mut().zip(x2.par_iter_mut()))
-            .enumerate()
-            .filter_map(|(a, (v0, (v1, v2)))| {
-                if mask.is_some_and(|m| !m[a]) {
-                    return None;
-                }
-                let d = &this.derived;
-                let ev = [t, state.x[0][a], state.x[1][a], state.x[2][a]];
-                if let Err(source) = this.metric.check_event(&ev) {
-                    return Some(SphError::Metric {
-                        particle: a,
-                        source,
-                    });
-                }
-                let split = this.metric.split(&ev);
-                let t_n = times.get(a).copied().unwrap_or(this.density_time);
-                let cons = Conserved {
-                    n_comp: d.n_comp[a] + (t - t_n) * d.dn_dt[a],
-                    s_dn: [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]],
-                    e: state.e[a],
-                };
-                match this.recover(&cons, state.entropy[a], &split, d.p_guess[a]) {
-                    Ok((prim, _)) => {
-                        (*v0, *v1, *v2) = (prim.v_up[0], prim.v_up[1], prim.v_up[2]);
+        let one = |a: usize| -> Result<[f64; 3], SphError> {
+            let d = &this.derived;
+            let ev = [t, state.x[0][a], state.x[1][a], state.x[2][a]];
+            this.metric
+                .check_event(&ev)
+                .map_err(|source| SphError::Metric {
+                    particle: a,
+                    source,
+                })?;
+            let split = this.metric.split(&ev);
+            let t_n = times.get(a).copied().unwrap_or(this.density_time);
+            let cons = Conserved {
+                n_comp: d.n_comp[a] + (t - t_n) * d.dn_dt[a],
+                s_dn: [state.s_dn[0][a], state.s_dn[1][a], state.s_dn[2][a]],
+                e: state.e[a],
+            };
+            match this.recover(&cons, state.entropy[a], &split, d.p_guess[a]) {
+                Ok((prim, _)) => Ok(prim.v_up),
+                Err(source) => Err(SphError::Con2Prim {
+                    particle: a,
+                    source,
+                }),
+            }
+        };
+        let Some(mask) = mask else {
+            let [x0, x1, x2] = &mut out.x;
+            // Written straight into the rates (no per-particle buffer); of several failures
+            // the first in index order is reported, whatever the threads.
+            let failed = x0
+                .par_iter_mut()
+                .zip(x1.par_iter_mut().zip(x2.par_iter_mut()))
+                .enumerate()
+                .filter_map(|(a, (v0, (v1, v2)))| match one(a) {
+                    Ok(v) => {
+                        (*v0, *v1, *v2) = (v[0], v[1], v[2]);
                         None
                     }
-                    Err(source) => Some(SphError::Con2Prim {
-                        particle: a,
-                        source,
-                    }),
+                    Err(e) => Some(e),
+                })
+                .min_by_key(failed_particle);
+            (self.drift_rows, self.drift_res.0) = (rows, res);
+            return failed.map_or(Ok(()), Err);
+        };
+        // Some particles (individual time steps: those starting or ending a drift, often a few
+        // of many): the work runs over their indices, not over every particle.
+        rows.clear();
+        rows.extend((0..n as u32).filter(|&a| mask[a as usize]));
+        rows.par_iter()
+            .map(|&a| one(a as usize))
+            .collect_into_vec(&mut res);
+        let mut failed = None;
+        for (&a, r) in rows.iter().zip(&mut res) {
+            match std::mem::replace(r, Ok([0.0; 3])) {
+                Ok(v) => {
+                    for k in 0..3 {
+                        out.x[k][a as usize] = v[k];
+                    }
                 }
-            })
-            .min_by_key(failed_particle);
-        match failed {
-            Some(e) => Err(e),
-            None => Ok(()),
+                // Rows ascend: the first failure is the lowest-numbered one.
+                Err(e) => {
+                    failed.get_or_insert(e);
+                }
+            }
         }
+        (self.drift_rows, self.drift_res.0) = (rows, res);
+        failed.map_or(Ok(()), Err)
     }
 }
 
