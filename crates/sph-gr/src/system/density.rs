@@ -8,8 +8,9 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     ///
     /// The sums run over cached candidate lists (`self.neighbors`): for each a, every b with
     /// |r_ab| < max(C_a, C_b) at the positions of the last rebuild, where the reach is
-    /// C_a = (1 + skin) R h_a. They stay complete (every b with |r_ab| < max(R h_a, R h_b) is
-    /// listed) while R h_a + d_a + d_max <= C_a for every a, d_a being a's displacement since
+    /// C_a = (1 + 2^k_a skin) R h_a (k_a the particle's skin level, 0 to 3, raised where a
+    /// particle's list fails before the others'). They stay complete (every b with
+    /// |r_ab| < max(R h_a, R h_b) is listed) while R h_a + d_a + d_max <= C_a for every a, d_a being a's displacement since
     /// the rebuild and d_max the largest. Where that fails for a few particles (at most an
     /// eighth), only their rows are searched again and the others' reaches shrink to stay valid
     /// ([`Sph::rebuild_rows`]); otherwise all lists are rebuilt. Kernel terms of listed pairs
@@ -141,6 +142,14 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     rebuilt += 1;
                     rows_rebuilt = true;
                 } else {
+                    // Skins adapt where some particles outrun the rest (a third or fewer
+                    // fail); where most fail together (a box of random motion) the skin
+                    // was simply spent by all, and raising the failed ones' only broke the
+                    // next rebuild into costly partial ones (measured: 17.1 -> 23.4 us per
+                    // particle-step in profile_step).
+                    if !full_this_call && 3 * redo.iter().filter(|&&r| r).count() <= n {
+                        self.cache.raise_row_skins(&redo);
+                    }
                     self.cache.invalidate();
                 }
                 continue;
@@ -183,7 +192,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.cache.invalidate();
     }
 
-    /// Rebuilds the candidate lists with reach C_a = (1 + skin) R h_a times `widen` (capped
+    /// Rebuilds the candidate lists with reach C_a = (1 + 2^k_a skin) R h_a times `widen`
+    /// (k_a the particle's skin level, see [`MAX_ROW_SKIN`]; capped
     /// below half a periodic box), over the current positions (linked cells or the k-d tree:
     /// `grsph_neighbors::build_neighbor_list`).
     pub(super) fn rebuild_candidates(&mut self, widen: f64) -> Result<(), SphError> {
@@ -193,11 +203,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.cache.invalidate();
         self.neighbors = NeighborList::default();
         let cap = self.cap_radius(f64::INFINITY);
-        let grow = (1.0 + self.params.skin) * widen;
         let mut capped = false;
         self.cache.reach.clear();
+        if self.cache.row_skin.len() != self.len() {
+            self.cache.row_skin.clear();
+            self.cache.row_skin.resize(self.len(), 0);
+        }
         for a in 0..self.len() {
-            let mut c = grow * support * self.covered_h(a);
+            let skin = self.params.skin * f64::from(1u8 << self.cache.row_skin[a]);
+            let mut c = (1.0 + skin) * widen * support * self.covered_h(a);
             if c > cap {
                 c = cap;
                 capped = true;
@@ -267,7 +281,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     }
 
     /// Rebuilds the rows of the particles with `redo` at the current positions, with reach
-    /// C_a = (1 + skin) R h_a times `widen` (capped below half a periodic box), and adds them
+    /// C_a = (1 + 2^k skin) R h_a times `widen` (capped below half a periodic box; k counts
+    /// the row's searches since the last full rebuild, up to [`MAX_ROW_SKIN`]), and adds them
     /// to their neighbours' rows (`NeighborList::update_rows`); every other row is kept and
     /// its reach shrunk to C_b - d_b - d_keep, d_keep the largest displacement among the
     /// kept rows. That keeps every list valid with the positions of now as the new origin:
@@ -279,12 +294,15 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     pub(super) fn rebuild_rows(&mut self, redo: &[bool], widen: f64) -> Result<(), SphError> {
         let support = K::SUPPORT;
         let cap = self.cap_radius(f64::INFINITY);
-        let grow = (1.0 + self.params.skin) * widen;
         let d_keep = self.kept_displacement(redo);
         let mut capped = false;
         let mut rows = 0u64;
+        self.cache.row_skin.resize(self.len(), 0);
         for (a, &r) in redo.iter().enumerate() {
             if r {
+                let k = &mut self.cache.row_skin[a];
+                *k = (*k + 1).min(MAX_ROW_SKIN);
+                let grow = (1.0 + self.params.skin * f64::from(1u8 << *k)) * widen;
                 let mut c = grow * support * self.covered_h(a);
                 if c > cap {
                     c = cap;
@@ -605,7 +623,16 @@ pub(crate) struct CandidateCache<const D: usize> {
     moved: Vec<f64>,
     /// List entries after the last full rebuild.
     full_total: usize,
+    /// Each particle's skin level k (up to [`MAX_ROW_SKIN`]): its reach is (1 + 2^k skin) R h.
+    /// A row searched again in a partial rebuild goes up one level; at a full rebuild that
+    /// some particles' failures forced, theirs go up one and every other one down one.
+    row_skin: Vec<u8>,
 }
+
+/// A particle whose list fails gets twice the skin at its next search, up to 2^3 = 8 times the
+/// base skin: one that outruns its margin step after step (a blast wave's shell) then fails
+/// every few steps instead of every step. Lists are supersets, so no result depends on this.
+const MAX_ROW_SKIN: u8 = 3;
 
 impl<const D: usize> CandidateCache<D> {
     fn valid_for(&self, n: usize) -> bool {
@@ -614,6 +641,29 @@ impl<const D: usize> CandidateCache<D> {
 
     pub(super) fn invalidate(&mut self) {
         self.origin.clear();
+    }
+
+    /// Before a full rebuild that the particles with `redo` (a third of them or fewer) forced:
+    /// their skin levels go up one, every other one down one.
+    fn raise_row_skins(&mut self, redo: &[bool]) {
+        self.row_skin.resize(redo.len(), 0);
+        for (k, &r) in self.row_skin.iter_mut().zip(redo) {
+            *k = if r {
+                (*k + 1).min(MAX_ROW_SKIN)
+            } else {
+                k.saturating_sub(1)
+            };
+        }
+    }
+
+    /// The skin levels follow a reordering: new particle i is old `perm[i]`.
+    pub(super) fn permute_row_skins(&mut self, perm: &[u32]) {
+        if self.row_skin.len() == perm.len() {
+            let old = std::mem::take(&mut self.row_skin);
+            self.row_skin.extend(perm.iter().map(|&a| old[a as usize]));
+        } else {
+            self.row_skin.clear();
+        }
     }
 
     /// Each particle's (minimum-image) displacement since the rebuild, into `self.moved`, and

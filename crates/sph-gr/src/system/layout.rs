@@ -163,6 +163,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         if !self.held.is_empty() {
             permute(perm, &mut self.held);
         }
+        self.cache.permute_row_skins(perm);
         if let Some(g) = self.gravity.as_deref_mut() {
             if g.potential.len() == n {
                 permute_with(perm, &mut g.potential, tmp);
