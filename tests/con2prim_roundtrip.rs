@@ -35,8 +35,10 @@ fn event<M: Metric>(metric: &M, spin: f64, u: [f64; 3]) -> Event {
     }
 }
 
-/// Round trip at one state; returns (relative error of W, of n, absolute error of u in units of
-/// h, and the bound's W^2 kappa).
+/// Round trip at one state, with no pressure guess or with the true pressure times
+/// `guess_factor`; returns (relative error of W, of n, absolute error of u in units of h, and the
+/// bound's W^2 kappa).
+#[allow(clippy::too_many_arguments)]
 fn roundtrip<M: Metric, E: Eos>(
     metric: &M,
     eos: &E,
@@ -45,6 +47,7 @@ fn roundtrip<M: Metric, E: Eos>(
     u: f64,
     n: f64,
     dir: [f64; 3],
+    guess_factor: Option<f64>,
 ) -> (f64, f64, f64, f64) {
     let split = metric.split(x);
     let mut norm2 = 0.0;
@@ -56,8 +59,14 @@ fn roundtrip<M: Metric, E: Eos>(
     let vmag = (1.0 - 1.0 / (w * w)).sqrt() / norm2.sqrt();
     let vel = [dir[0] * vmag, dir[1] * vmag, dir[2] * vmag];
     let cons = prim2con_w(eos, &split, vel, w, n, u);
-    let prim = con2prim(eos, &cons, &split, None, &Con2PrimParams::default())
-        .unwrap_or_else(|e| panic!("{} at {x:?}, W = {w}, u = {u}: {e}", M::NAME));
+    let guess = guess_factor.map(|g| g * eos.pressure(n, u));
+    let prim =
+        con2prim(eos, &cons, &split, guess, &Con2PrimParams::default()).unwrap_or_else(|e| {
+            panic!(
+                "{} at {x:?}, W = {w}, u = {u}, guess {guess:?}: {e}",
+                M::NAME
+            )
+        });
     let bs: f64 = (0..3).map(|i| split.beta_up[i] * cons.s_dn[i]).sum();
     let kappa_e = (cons.e.abs() + bs.abs()) / (cons.e + bs).abs();
     let big = |m: &[[f64; 3]; 3]| m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -71,6 +80,7 @@ fn roundtrip<M: Metric, E: Eos>(
     )
 }
 
+#[allow(clippy::too_many_arguments)]
 fn check<M: Metric, E: Eos>(
     metric: &M,
     eos: &E,
@@ -79,17 +89,23 @@ fn check<M: Metric, E: Eos>(
     lw: f64,
     lu: f64,
     dir: [f64; 3],
+    lg: f64,
 ) {
     let x = event(metric, spin, pos);
     let w = 10f64.powf(lw);
     let u = 10f64.powf(lu);
-    let (ew, en, eu, w2k) = roundtrip(metric, eos, &x, w, u, 0.7, dir);
-    let bound = 64.0 * EPS * (w2k + 1.0);
-    assert!(
-        ew <= bound && en <= bound && eu <= bound,
-        "{} at {x:?}, W = {w:e}, u = {u:e}: errors W {ew:e}, n {en:e}, u/h {eu:e} > {bound:e}",
-        M::NAME
-    );
+    // The guess only speeds up the search: the same bound holds without one and with one that
+    // is off by any factor.
+    for guess in [None, Some(10f64.powf(lg))] {
+        let (ew, en, eu, w2k) = roundtrip(metric, eos, &x, w, u, 0.7, dir, guess);
+        let bound = 64.0 * EPS * (w2k + 1.0);
+        assert!(
+            ew <= bound && en <= bound && eu <= bound,
+            "{} at {x:?}, W = {w:e}, u = {u:e}, guess factor {guess:?}: errors W {ew:e}, \
+             n {en:e}, u/h {eu:e} > {bound:e}",
+            M::NAME
+        );
+    }
 }
 
 fn dir3() -> impl Strategy<Value = [f64; 3]> {
@@ -106,11 +122,17 @@ macro_rules! roundtrip_suite {
         proptest! {
             #![proptest_config(ProptestConfig::with_cases(512))]
             #[test]
-            fn $name(pos in unit3(), lw in 0.0..5.0f64, lu in -10.0..4.0f64, dir in dir3()) {
+            fn $name(
+                pos in unit3(),
+                lw in 0.0..5.0f64,
+                lu in -10.0..4.0f64,
+                dir in dir3(),
+                lg in -12.0..12.0f64,
+            ) {
                 let m = $metric;
-                check(&m, &IdealGas { gamma: 5.0 / 3.0 }, $spin, pos, lw, lu, dir);
-                check(&m, &IdealGas { gamma: 4.0 / 3.0 }, $spin, pos, lw, lu, dir);
-                check(&m, &Polytrope { k: 0.3, gamma: 2.0 }, $spin, pos, lw, lu, dir);
+                check(&m, &IdealGas { gamma: 5.0 / 3.0 }, $spin, pos, lw, lu, dir, lg);
+                check(&m, &IdealGas { gamma: 4.0 / 3.0 }, $spin, pos, lw, lu, dir, lg);
+                check(&m, &Polytrope { k: 0.3, gamma: 2.0 }, $spin, pos, lw, lu, dir, lg);
             }
         }
     };
@@ -150,7 +172,8 @@ fn report_roundtrip_error_against_lorentz_factor() {
             for lu in -10..=4 {
                 for dir in [[1.0, 0.0, 0.0], [0.3, -0.8, 0.5], [0.0, 0.0, -1.0]] {
                     let x = event(&ks, 0.9, [r_frac, 0.4, 0.1]);
-                    let (ew, en, eu, w2k) = roundtrip(&ks, &eos, &x, w, 10f64.powi(lu), 0.7, dir);
+                    let (ew, en, eu, w2k) =
+                        roundtrip(&ks, &eos, &x, w, 10f64.powi(lu), 0.7, dir, None);
                     let bound = 64.0 * EPS * (w2k + 1.0);
                     assert!(ew <= bound && en <= bound && eu <= bound);
                     mw = mw.max(ew);
@@ -192,5 +215,46 @@ fn near_horizon_cold_state_within_metric_round_off_is_cold() {
         // eps W^2 kappa the inputs carry (about 1e-7).
         assert!((prim.lorentz - 4640.970096875926).abs() / 4640.970096875926 < 1e-6);
         assert!((prim.n - 0.7).abs() / 0.7 < 1e-6);
+    }
+}
+
+/// A guess near the root (as the last step's pressure is in a smooth flow) is where Newton's
+/// iteration starts: from a guess within 1e-6 of the root it needs at most four trials (the
+/// steps shrink as 1e-6, 1e-12, then below the 4 eps tolerance), against the seven or so it
+/// takes from no guess, and it ends at the same root to working precision. Iteration counts are deterministic, so this is not a timing test.
+#[test]
+fn a_close_guess_converges_in_a_few_newton_steps() {
+    let ks = KerrSchild::new(1.0, 0.9).unwrap();
+    let eos = IdealGas { gamma: 5.0 / 3.0 };
+    let x = event(&ks, 0.9, [0.3, 0.4, 0.1]);
+    let split = ks.split(&x);
+    for (w, u) in [(1.0f64, 1e-3), (1.5, 0.2), (10.0, 3.0), (100.0, 1e-2)] {
+        let vmag = (1.0 - 1.0 / (w * w)).sqrt() / split.gamma_dn[0][0].sqrt();
+        let cons = prim2con_w(&eos, &split, [vmag, 0.0, 0.0], w, 0.7, u);
+        let p = eos.pressure(0.7, u);
+        let params = Con2PrimParams::default();
+        let cold = con2prim(&eos, &cons, &split, None, &params).unwrap();
+        for g in [1.0 - 1e-6, 1.0 + 1e-6] {
+            let warm = con2prim(&eos, &cons, &split, Some(g * p), &params).unwrap();
+            assert!(
+                warm.iterations <= 4,
+                "W = {w}, u = {u}: {} iterations from a guess within 1e-6 (none: {})",
+                warm.iterations,
+                cold.iterations
+            );
+            // Both stop at a root of the same f to working precision: f is known to a few eps
+            // of P_u (h + ...) ~ P h / u for an ideal gas (u = h - 1 - P / n carries eps h
+            // absolute), so P is fixed to about eps h / u relative; allow 16 eps (h / u + 1).
+            let h = 1.0 + u + p / 0.7;
+            let tol = 16.0 * EPS * (h / u + 1.0) * p;
+            assert!(
+                (warm.p - cold.p).abs() <= tol,
+                "W = {w}, u = {u}: P {} against {} ({} and {} iterations)",
+                warm.p,
+                cold.p,
+                warm.iterations,
+                cold.iterations
+            );
+        }
     }
 }

@@ -233,36 +233,19 @@ pub fn con2prim<E: Eos>(
             });
         }
     }
-    // Bracket [lo, hi] with f(lo) > 0 > f(hi).
+    // Newton-Raphson from the guess, safeguarded by a bracket [lo, hi] with f(lo) > 0 >= f(hi):
+    // lo starts at P_min, and hi is unknown until a trial gives f <= 0. A step that leaves the
+    // bracket bisects it, or doubles P while no upper end is known. Starting at the guess (the
+    // last pressure) rather than at a bracket's midpoint takes about three trials in a smooth
+    // flow instead of seven.
     let mut lo = p_min;
-    let mut hi = match p_guess {
+    let mut hi = f64::INFINITY;
+    let mut p = match p_guess {
         Some(pg) if pg.is_finite() && pg > p_min => pg,
         _ => (p_min * 2.0).max(1e-30 / c).max(e_hat.abs() / c),
     };
-    let mut expand = 0;
+    let (mut it, mut expand) = (0u32, 0u32);
     loop {
-        let t = trial(hi);
-        let f = resid(&t, hi);
-        if f < 0.0 {
-            break;
-        }
-        lo = hi;
-        hi *= 2.0;
-        expand += 1;
-        if expand > 2000 || !hi.is_finite() {
-            return Err(Con2PrimError::NotConverged {
-                n_comp,
-                s_dn,
-                e,
-                p: hi,
-            });
-        }
-    }
-    let mut p = match p_guess {
-        Some(pg) if pg > lo && pg < hi => pg,
-        _ => 0.5 * (lo + hi),
-    };
-    for it in 1..=params.max_iter {
         let t = trial(p);
         let f = resid(&t, p);
         if f > 0.0 {
@@ -277,15 +260,45 @@ pub fn con2prim<E: Eos>(
         let du = c * c * p * w2m1 / t.h;
         let (pn, pu) = eos.dp(t.n, t.u);
         let df = pn * dn + pu * du - 1.0;
+        // Round-off of f itself: u = h - 1 - c P W carries a few eps (h + 1 + c P W) absolute
+        // and n a few eps relative, so f is known only to about `noise`; a residual below it
+        // makes P a root to working precision (at u << 1, far coarser than tol P, which a
+        // Newton step could then never reach but by chance).
+        let noise = 4.0
+            * f64::EPSILON
+            * (pu.abs() * (t.h + 1.0 + c * p * t.w) + pn.abs() * t.n + (f + p).abs() + p);
+        if f.abs() <= noise {
+            return Ok(finish(s_dn, split, &t, p, false, it + expand + 1));
+        }
         let mut next = p - f / df;
-        if !(next > lo && next < hi && next.is_finite()) {
+        if next > lo && next < hi && next.is_finite() {
+            it += 1;
+        } else if hi.is_finite() {
             next = 0.5 * (lo + hi);
+            it += 1;
+        } else {
+            // f > 0 everywhere tried: no upper end yet (the expansion has its own cap, as
+            // a far guess may need many doublings).
+            next = 2.0 * p;
+            expand += 1;
+            if expand > 2000 || !next.is_finite() {
+                return Err(Con2PrimError::NotConverged {
+                    n_comp,
+                    s_dn,
+                    e,
+                    p: next,
+                });
+            }
         }
         let step = (next - p).abs();
         p = next;
-        if step <= params.tol * p || hi - lo <= params.tol * hi {
+        // (hi - lo <= tol hi needs a finite hi: inf <= inf holds.)
+        if step <= params.tol * p || (hi.is_finite() && hi - lo <= params.tol * hi) {
             let t = trial(p);
-            return Ok(finish(s_dn, split, &t, p, false, it));
+            return Ok(finish(s_dn, split, &t, p, false, it + expand));
+        }
+        if it >= params.max_iter {
+            break;
         }
     }
     Err(Con2PrimError::NotConverged { n_comp, s_dn, e, p })
