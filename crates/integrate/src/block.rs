@@ -258,6 +258,25 @@ pub fn block_leapfrog<S: ParticleState, F: BlockRhs<S>>(
         v1,
         ya,
     } = work;
+    // Scratch shaped like y, made on first use and made again when the particle count has
+    // changed since (boundaries that inject or accrete particles act between big steps).
+    for s in [
+        &mut *yh,
+        &mut *pred,
+        &mut *fresh,
+        &mut *xs,
+        &mut *xe,
+        &mut *v0,
+        &mut *v1,
+        &mut *ya,
+    ] {
+        if s.as_ref().is_some_and(|s| s.particles() != n) {
+            *s = None;
+        }
+    }
+    if kk.as_ref().is_some_and(|s| s.particles() != k.particles()) {
+        *kk = None;
+    }
     let yh = yh.get_or_insert_with(|| y.clone());
     let pred = pred.get_or_insert_with(|| y.clone());
     let fresh = fresh.get_or_insert_with(|| y.clone());

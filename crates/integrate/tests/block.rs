@@ -399,3 +399,32 @@ fn stiffening_particle_wakes_its_neighbours() {
     // order 1, over up to 20 oscillations.
     assert!(err < 5e-3, "error {err:e}");
 }
+
+/// One big step of a chain of `n` particles from the start, with `work` (reused or fresh).
+fn one_step(n: usize, work: &mut BlockWork<Chain>) -> Chain {
+    let mut f = Springs::new(n, 0.3);
+    let mut y = start(n);
+    let mut ws = Workspace::new(&y);
+    let mut k = y.clone();
+    f.eval(0.0, &y, &mut k).unwrap();
+    let params = BlockParams {
+        levels: 8,
+        leapfrog: LP,
+    };
+    block_leapfrog(&mut f, 0.0, 0.05, &mut y, &mut ws, work, &mut k, &params).unwrap();
+    y
+}
+
+/// Boundaries inject and accrete particles between big steps, so one `BlockWork` meets
+/// states of several sizes: its scratch must follow the particle count (it once kept the
+/// first size, and a grown set then indexed past the records' end). A reused work gives the
+/// same step, bit for bit, as a fresh one, after growing and after shrinking.
+#[test]
+fn reused_work_follows_a_changed_particle_count() {
+    let mut work = BlockWork::default();
+    for n in [24, 25, 31, 20, 24] {
+        let reused = one_step(n, &mut work);
+        let fresh = one_step(n, &mut BlockWork::default());
+        assert_eq!(reused, fresh, "{n} particles");
+    }
+}
