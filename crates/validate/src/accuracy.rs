@@ -421,6 +421,48 @@ fn orbit_problem(configs: Vec<Config>, levels: Vec<f64>) -> Result<Problem, Stri
     })
 }
 
+/// Michel's transonic accretion onto a Schwarzschild hole (3D, Kerr-Schild): the validation's
+/// Michel case (shells injected at 24M, M6 with eta growing with the particle number, no
+/// dissipation) with the sweep's integrators, errors as the validation's Michel table.
+fn michel_problem(configs: Vec<Config>, levels: Vec<f64>) -> Problem {
+    Problem {
+        key: "michel",
+        title: "Michel accretion onto a Schwarzschild black hole (3D)",
+        setup: "Set-up: the validation's Michel case (docs/validation.md: r_c = 8M, Gamma = 5/3, \
+                Kerr-Schild, spin 0, shells injected at 24M with the outermost support held, \
+                accretion radius 2.1M, M6 with eta = 1.3 (N / 12000)^0.079, no dissipation, \
+                Courant 0.3, max_dt 1M, t = 100M); errors: relative volume-weighted L1 of n \
+                and u^r over the free particles at 3M-15M and |Mdot / exact - 1|, each averaged \
+                over t = 60, 80 and 100M. Levels are the particles asked for at the start \
+                (the table's particle column counts those placed)."
+            .to_owned(),
+        measures: ["L1(n)/n", "L1(u^r)/u^r", "Mdot error"],
+        level_name: "particles at the start (asked for)",
+        configs,
+        levels,
+        scene: Box::new(|cfg, level| {
+            problems::michel_accuracy_scene(
+                level as usize,
+                cfg.knobs.integrator,
+                cfg.knobs.time_bins,
+            )
+        }),
+        errors: Box::new(|dir| {
+            let (e, particles, steps) = problems::michel_accuracy_errors(dir)?;
+            Ok((
+                Errors {
+                    main: e[0],
+                    more: [e[1], e[2]],
+                },
+                particles,
+                steps,
+            ))
+        }),
+        // The linear resolution: particles^(1/3).
+        resolution: f64::cbrt,
+    }
+}
+
 /// The sweep: full, or the `--quick` subset.
 fn problems(quick: bool) -> Result<Vec<Problem>, String> {
     if quick {
@@ -500,6 +542,11 @@ fn problems(quick: bool) -> Result<Vec<Problem>, String> {
         wall_problem(
             vec![BASE, M6, LEAPFROG, CONSTANT_ALPHA, VAN_LEER],
             vec![12.0, 24.0, 48.0, 96.0],
+        ),
+        // RK3 at 12000 and 24000 costs about 200 and 650 CPU s (validation.md).
+        michel_problem(
+            vec![RK3, LEAPFROG, LEAPFROG_BINS],
+            vec![6000.0, 12000.0, 24000.0],
         ),
     ])
 }

@@ -213,8 +213,18 @@ fn mean_errors_in(
     ex: &dyn Fn(f64) -> (f64, f64),
     window: (f64, f64),
 ) -> Result<(f64, f64, f64, usize), String> {
+    mean_errors_of(all_snapshots(out)?, from, ex, window)
+}
+
+/// [`mean_errors_in`] over the snapshots `snaps`.
+fn mean_errors_of(
+    snaps: Vec<Snapshot>,
+    from: f64,
+    ex: &dyn Fn(f64) -> (f64, f64),
+    window: (f64, f64),
+) -> Result<(f64, f64, f64, usize), String> {
     let (mut n, mut u, mut f, mut k) = (0.0, 0.0, 0.0, 0usize);
-    for s in all_snapshots(out)? {
+    for s in snaps {
         if s.time >= from * (1.0 - 1e-12) {
             let e = errors_in(&s, ex, window);
             n += e.0;
@@ -232,6 +242,34 @@ fn mean_errors_in(
 
 /// The snapshots the accuracy figures average: t >= 60M (60, 80 and 100M).
 const AVERAGE_FROM: f64 = 60.0;
+
+/// The Michel case of the validation (spin 0, eta growing with `count`) for the accuracy sweep
+/// (`cargo xtask accuracy`), with the sweep's integrator and time bins.
+pub(crate) fn michel_accuracy_scene(count: usize, integrator: IntegratorKind, bins: u32) -> Scene {
+    let mut s = inflow_scene(Case::Michel, count, T_END, 0.0, None);
+    s.kernel.eta = Some(growing_eta(count));
+    s.integrator.kind = integrator;
+    s.integrator.time_bins = bins;
+    s
+}
+
+/// The accuracy sweep's figures of a Michel run written into `dir`, as the validation's Michel
+/// table gives them (relative volume-weighted L1 over the free particles at 3M-15M, averaged
+/// over t = 60, 80 and 100M): ([L1(n)/n, L1(u^r)/u^r, |Mdot / exact - 1|], particles at the
+/// start, steps).
+pub(crate) fn michel_accuracy_errors(
+    dir: &std::path::Path,
+) -> Result<([f64; 3], usize, u64), String> {
+    let (ex, mdot) = exact(Case::Michel)?;
+    let snaps: Vec<Snapshot> = crate::scene::snapshot_paths(dir)?
+        .iter()
+        .map(|p| Snapshot::read(p).map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    let particles = snaps.first().ok_or("the run wrote no snapshot")?.len();
+    let steps = snaps.last().map_or(0, |s| s.step);
+    let (ln, lu, f, _) = mean_errors_of(snaps, AVERAGE_FROM, &*ex, WINDOW)?;
+    Ok(([ln, lu, (f / mdot - 1.0).abs()], particles, steps))
+}
 
 /// Mdot(r) in 12 bins of 1M over the window: the mean particle flux per bin.
 fn mdot_profile(s: &Snapshot) -> Vec<(f64, f64)> {

@@ -23,6 +23,7 @@ mod star;
 mod tube_multi_d;
 mod wall;
 
+pub(crate) use michel::{michel_accuracy_errors, michel_accuracy_scene};
 pub(crate) use orbits::{KERR_SPIN, orbit_scene_with, orbit_track_of};
 pub(crate) use riemann::{
     Knobs, RiemannCase, exact_of, mm1_case, mm2_case, riemann_l1, riemann_profile,
