@@ -248,6 +248,10 @@ pub fn con2prim<E: Eos>(
     loop {
         let t = trial(p);
         let f = resid(&t, p);
+        if !f.is_finite() {
+            // An EOS that gives no finite pressure at a trial leaves no bracket to trust.
+            return Err(Con2PrimError::NotConverged { n_comp, s_dn, e, p });
+        }
         if f > 0.0 {
             lo = p;
         } else {
