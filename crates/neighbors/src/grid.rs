@@ -211,11 +211,15 @@ pub(crate) fn build<const D: usize>(
 
     // Rows in fixed chunks of particles, assembled in order, a wave of chunks at a time: the
     // rows in flight are bounded by the wave, not by the particle count, so a rebuild holds
-    // little more than the finished list. The list is reserved for the expected entries with a
-    // 10% margin (no more than the candidates tested); beyond that it grows as a Vec does.
+    // little more than the finished list. The expected entries overestimate the list by 6-19%
+    // in a perturbed 3D lattice (measured), so the list is first reserved for 90% of them (no
+    // more than the candidates tested). Where that runs out, it is grown to the total the rows
+    // done so far project, plus 2% (a large block grows in place, without a copy), never by
+    // doubling; what is left unused is returned at the end (`NeighborList::trimmed`). The
+    // rebuild's peak is then within a few per cent of the finished list.
     let mut offsets = Vec::with_capacity(n + 1);
     offsets.push(0);
-    let mut indices: Vec<u32> = Vec::with_capacity((1.1 * expected + n as f64).min(tests) as usize);
+    let mut indices: Vec<u32> = Vec::with_capacity((0.9 * expected).min(tests) as usize);
     let chunk_rows = |chunk: usize| -> (Vec<u32>, Vec<u32>) {
         let range = chunk * CHUNK..((chunk + 1) * CHUNK).min(n);
         let mut lens = Vec::with_capacity(range.len());
@@ -279,6 +283,13 @@ pub(crate) fn build<const D: usize>(
             .into_par_iter()
             .map(chunk_rows)
             .collect();
+        let wave_entries: usize = rows.iter().map(|(_, flat)| flat.len()).sum();
+        let after = indices.len() + wave_entries;
+        if after > indices.capacity() {
+            let rows_done = (((wave + WAVE) * CHUNK).min(n)).max(1);
+            let projected = (after as f64 * n as f64 / rows_done as f64 * 1.02) as usize;
+            indices.reserve_exact(projected.max(after) - indices.len());
+        }
         for (lens, flat) in &rows {
             for &l in lens {
                 offsets.push(offsets.last().copied().unwrap_or(0) + l as usize);
@@ -286,7 +297,7 @@ pub(crate) fn build<const D: usize>(
             indices.extend_from_slice(flat);
         }
     }
-    Some(crate::NeighborList { offsets, indices })
+    Some(crate::NeighborList { offsets, indices }.trimmed())
 }
 
 impl<const D: usize> Grid<D> {

@@ -159,6 +159,18 @@ pub struct NeighborList {
 }
 
 impl NeighborList {
+    /// A freshly built list without the reservation it did not use. A full build reserves
+    /// from an estimate of its entries (10-20% above the lists of a uniform 3D box); the
+    /// unused part is returned here, so that the lists a run keeps hold what they list (at
+    /// 1e6 particles in 3D the reservation was about 200 bytes per particle). Large blocks
+    /// shrink in place (no copy).
+    fn trimmed(mut self) -> Self {
+        if self.indices.capacity() - self.indices.len() > self.indices.len() / 64 {
+            self.indices.shrink_to_fit();
+        }
+        self
+    }
+
     /// The neighbours of particle `a` (excluding a itself), sorted.
     #[inline]
     pub fn neighbors(&self, a: usize) -> &[u32] {
@@ -477,7 +489,7 @@ fn symmetrise(gather: &[Vec<u32>]) -> NeighborList {
             offsets.push(indices.len());
         }
     }
-    NeighborList { offsets, indices }
+    NeighborList { offsets, indices }.trimmed()
 }
 
 /// Sorted union without duplicates of two sorted slices.
