@@ -658,9 +658,20 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Simulat
         }
         // Viscosity acts only between approaching pairs, which defeats the implicit leapfrog
         // iteration: fluids use the explicit methods.
-        let r = integrate_step(kind, false, &mut self.sys, t, dt, st, ws, k0);
+        integrate_step(kind, false, &mut self.sys, t, dt, st, ws, k0)?;
         self.sys.wrap_positions(st);
-        r.map(|()| false)
+        Ok(false)
+    }
+
+    fn release_scratch(&mut self) {
+        self.sys.release_scratch();
+    }
+
+    fn step_keeps_state_on_error(&self) -> bool {
+        // SSP-RK2, SSP-RK3 and the one-evaluation leapfrog write `st` only after their last
+        // evaluation (their docs; crates/integrate/tests/failure.rs); the individual steps
+        // kick and drift it in place.
+        self.block.is_none()
     }
 
     fn resume(

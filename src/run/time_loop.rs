@@ -33,6 +33,15 @@ pub(super) trait Simulation {
         ws: &mut Workspace<State>,
         k0: &mut State,
     ) -> Result<bool, StepError<SphError>>;
+    /// Whether a failed [`Simulation::step`] leaves `st` as it found it, so that the loop
+    /// repeats a failed step from `st` itself and keeps no copy of it (one state vector less:
+    /// about 72 MB at 1e6 particles). False unless the simulation's integrator guarantees it.
+    fn step_keeps_state_on_error(&self) -> bool {
+        false
+    }
+    /// Frees scratch kept between evaluations, before a snapshot is gathered (the next
+    /// evaluation remakes it; results do not change).
+    fn release_scratch(&mut self) {}
     /// At a restart, before the first step: rebuilds the rates a checkpoint's
     /// [`Simulation::replay`] describes into `rates`; true if it did (the loop then makes no
     /// evaluation of its own at the first step).
@@ -141,7 +150,9 @@ pub(super) fn time_loop(
     let mut renders = Vec::new();
     let mut rates = State::zeros(st.len());
     let mut ws = Workspace::new(st);
-    let mut backup = st.clone();
+    // The state a failed step is repeated from, where the step may have overwritten `st`.
+    let keeps = sim.step_keeps_state_on_error();
+    let mut backup = (!keeps).then(|| st.clone());
     let mut retried_steps = 0;
     // True while `rates` hold the rates of `st` left by the last step (one-evaluation
     // leapfrog), so that no evaluation is needed at the step's start.
@@ -184,6 +195,9 @@ pub(super) fn time_loop(
             t >= next_out * (1.0 - 1e-12) || done || step_no == step_start && step_start == 0;
         // Snapshot data are gathered only on the steps that write them.
         let snap = if snapshot_now || checkpoint_now {
+            // The snapshot's copies then take the room of the pair loop's scratch, instead of
+            // setting the run's peak on top of it.
+            sim.release_scratch();
             Some(finish_snapshot(
                 sim.snapshot(st, &nu, &ids),
                 t,
@@ -243,7 +257,9 @@ pub(super) fn time_loop(
         row.gravitational_energy = sim.gravitational_energy();
         // The step is repeated from this state if it fails (the integrators' stages may have
         // overwritten `st`).
-        backup.clone_from(st);
+        if let Some(b) = &mut backup {
+            b.clone_from(st);
+        }
         let mut dt = dt_chosen;
         let mut halvings = 0;
         let mut first_error = None;
@@ -255,7 +271,9 @@ pub(super) fn time_loop(
                 }
                 Err(e) if halvings < MAX_STEP_HALVINGS && retryable(&e) => {
                     first_error.get_or_insert_with(|| e.to_string());
-                    st.clone_from(&backup);
+                    if let Some(b) = &backup {
+                        st.clone_from(b);
+                    }
                     dt *= 0.5;
                     halvings += 1;
                 }
@@ -310,7 +328,7 @@ pub(super) fn time_loop(
                 cached = false;
                 rates = State::zeros(st.len());
                 ws = Workspace::new(st);
-                backup = st.clone();
+                backup = (!keeps).then(|| st.clone());
             }
         }
         if let Some(b) = &bar {

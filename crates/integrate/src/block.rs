@@ -499,21 +499,22 @@ impl<S: ParticleState> Drifts<'_, S> {
             self.ya.copy_where(g, yh);
             self.ya.drift_each(w, self.v0);
             let ws = &mut *self.ws;
-            ws.y2.copy_where(g, self.ya);
-            ws.y2.drift_each(w, self.v0);
+            let y2 = ws.y2.get_or_insert_with(|| yh.clone());
+            y2.copy_where(g, self.ya);
+            y2.drift_each(w, self.v0);
             let (ya, next) = (&*self.ya, &mut ws.y1);
             let t_end = t + end as f64 * unit;
             let iterate = self.iterate;
             fixed_point("drift", self.params, || {
-                f.drift_rates_where(t_end, &ws.y2, g, &mut ws.k)
+                f.drift_rates_where(t_end, y2, g, &mut ws.k)
                     .map_err(StepError::Rhs)?;
                 next.copy_where(g, ya);
                 next.drift_each(w, &ws.k);
-                let change = next.position_diff_where(g, &ws.y2);
-                core::mem::swap(next, &mut ws.y2);
+                let change = next.position_diff_where(g, y2);
+                core::mem::swap(next, y2);
                 Ok(if iterate { change } else { 0.0 })
             })?;
-            self.xe.copy_positions_where(g, &ws.y2);
+            self.xe.copy_positions_where(g, y2);
             self.v1.copy_positions_where(g, &ws.k);
         }
         Ok(())

@@ -159,12 +159,14 @@ impl<E: core::fmt::Display> core::fmt::Display for StepError<E> {
 
 impl<E: core::fmt::Debug + core::fmt::Display> std::error::Error for StepError<E> {}
 
-/// Scratch vectors for the integrators, reused across steps (no allocation per step).
+/// Scratch vectors for the integrators, reused across steps (no allocation per step). Each
+/// method holds what it needs: SSP-RK2 and SSP-RK3 two vectors (`k`, `y1`), the leapfrogs
+/// three or four (`y2`, `y3` are made on their first use), so a run pays only for its own
+/// integrator's scratch (at 1e6 particles a state vector is about 72 MB).
 pub struct Workspace<S> {
     k: S,
     y1: S,
-    y2: S,
-    /// A fourth vector, made on first use by [`leapfrog_kdk`]'s drift iteration.
+    y2: Option<S>,
     y3: Option<S>,
 }
 
@@ -174,13 +176,14 @@ impl<S: OdeState> Workspace<S> {
         Self {
             k: y.clone(),
             y1: y.clone(),
-            y2: y.clone(),
+            y2: None,
             y3: None,
         }
     }
 }
 
-/// SSP-RK2: y1 = y + dt f(y); y <- (y + y1 + dt f(y1)) / 2.
+/// SSP-RK2: y1 = y + dt f(y); y <- (y + y1 + dt f(y1)) / 2. On error `y` is unchanged (it is
+/// written only after the last evaluation).
 pub fn ssp_rk2<S: OdeState, F: Rhs<S>>(
     f: &mut F,
     t: f64,
@@ -228,7 +231,8 @@ fn first_stage<S: OdeState, F: Rhs<S>>(
 }
 
 /// SSP-RK3 (Shu & Osher 1988): y1 = y + dt f(y); y2 = 3/4 y + 1/4 (y1 + dt f(y1));
-/// y <- 1/3 y + 2/3 (y2 + dt f(y2)).
+/// y <- 1/3 y + 2/3 (y2 + dt f(y2)). y2 takes y1's storage (two scratch vectors). On error `y`
+/// is unchanged (it is written only after the last evaluation).
 pub fn ssp_rk3<S: OdeState, F: Rhs<S>>(
     f: &mut F,
     t: f64,
@@ -251,12 +255,13 @@ pub fn ssp_rk3_from<S: OdeState, F: Rhs<S>>(
     first_stage(f, t, dt, y, ws, k0)?;
     f.eval(t + dt, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
     ws.y1.axpy(dt, &ws.k);
-    ws.y2.clone_from(y);
-    ws.y2.lincomb(0.75, 0.25, &ws.y1);
-    f.eval(t + 0.5 * dt, &ws.y2, &mut ws.k)
+    // y2 = 1/4 (y1 + dt k1) + 3/4 y, in y1's storage: each element a * y1 + b * y, the same
+    // two products and one sum as 3/4 y + 1/4 y1 (the sum commutes), so bit for bit the same.
+    ws.y1.lincomb(0.25, 0.75, y);
+    f.eval(t + 0.5 * dt, &ws.y1, &mut ws.k)
         .map_err(StepError::Rhs)?;
-    ws.y2.axpy(dt, &ws.k);
-    y.lincomb(1.0 / 3.0, 2.0 / 3.0, &ws.y2);
+    ws.y1.axpy(dt, &ws.k);
+    y.lincomb(1.0 / 3.0, 2.0 / 3.0, &ws.y1);
     Ok(())
 }
 
@@ -355,12 +360,13 @@ pub fn leapfrog_from<S: SplitState, F: Rhs<S>>(
     }
     // Implicit kick: iterate p_half = p_n + h F(q_n, p_half).
     ws.y1.clone_from(y);
+    let y2 = ws.y2.get_or_insert_with(|| y.clone());
     fixed_point("first kick", params, || {
         f.eval(t, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
-        ws.y2.clone_from(y);
-        ws.y2.kick(h, &ws.k);
-        let change = ws.y2.momentum_diff(&ws.y1);
-        core::mem::swap(&mut ws.y1, &mut ws.y2);
+        y2.clone_from(y);
+        y2.kick(h, &ws.k);
+        let change = y2.momentum_diff(&ws.y1);
+        core::mem::swap(&mut ws.y1, y2);
         Ok(change)
     })?;
     // ws.y1 = (q_n, p_half); ws.k holds the rate at (q_n, p_half) up to the last iteration's
@@ -372,11 +378,11 @@ pub fn leapfrog_from<S: SplitState, F: Rhs<S>>(
     q_next.drift(dt, &v_start);
     fixed_point("drift", params, || {
         f.eval(t + dt, &q_next, &mut ws.k).map_err(StepError::Rhs)?;
-        ws.y2.clone_from(&ws.y1);
-        ws.y2.drift(h, &v_start);
-        ws.y2.drift(h, &ws.k);
-        let change = ws.y2.position_diff(&q_next);
-        core::mem::swap(&mut q_next, &mut ws.y2);
+        y2.clone_from(&ws.y1);
+        y2.drift(h, &v_start);
+        y2.drift(h, &ws.k);
+        let change = y2.position_diff(&q_next);
+        core::mem::swap(&mut q_next, y2);
         Ok(change)
     })?;
     // Explicit kick at (q_{n+1}, p_half).
@@ -424,28 +430,36 @@ pub fn leapfrog_kdk<S: SplitState, F: DriftRhs<S>>(
     // ws.y1 = (q_n + h v_0, p_1/2), the fixed part of the trapezoidal rule; ws.y2 the first
     // iterate q_n + dt v_0.
     ws.y1.drift(h, &ws.k);
-    ws.y2.clone_from(&ws.y1);
-    ws.y2.drift(h, &ws.k);
-    let iterate = f.velocity_depends_on_position();
-    let next = ws.y3.get_or_insert_with(|| y.clone());
-    fixed_point("drift", params, || {
-        f.drift_rates(t + dt, &ws.y2, &mut ws.k)
+    let y2 = ws.y2.get_or_insert_with(|| y.clone());
+    y2.clone_from(&ws.y1);
+    y2.drift(h, &ws.k);
+    if f.velocity_depends_on_position() {
+        let next = ws.y3.get_or_insert_with(|| y.clone());
+        fixed_point("drift", params, || {
+            f.drift_rates(t + dt, y2, &mut ws.k)
+                .map_err(StepError::Rhs)?;
+            next.clone_from(&ws.y1);
+            next.drift(h, &ws.k);
+            let change = next.position_diff(y2);
+            core::mem::swap(next, y2);
+            Ok(change)
+        })?;
+    } else {
+        // Without a dependence on the positions the first pass is the answer (and no fourth
+        // vector is needed to measure its change).
+        f.drift_rates(t + dt, y2, &mut ws.k)
             .map_err(StepError::Rhs)?;
-        next.clone_from(&ws.y1);
-        next.drift(h, &ws.k);
-        let change = next.position_diff(&ws.y2);
-        core::mem::swap(next, &mut ws.y2);
-        // Without a dependence on the positions the first pass is the answer.
-        Ok(if iterate { change } else { 0.0 })
-    })?;
-    // ws.y2 = (q_{n+1}, p_1/2); ws.y1 = (q_{n+1}, p*).
-    f.after_drift(&mut ws.y2);
-    ws.y1.clone_from(&ws.y2);
+        y2.clone_from(&ws.y1);
+        y2.drift(h, &ws.k);
+    }
+    // y2 = (q_{n+1}, p_1/2); ws.y1 = (q_{n+1}, p*).
+    f.after_drift(y2);
+    ws.y1.clone_from(y2);
     ws.y1.kick(h, k);
     f.eval(t + dt, &ws.y1, &mut ws.k).map_err(StepError::Rhs)?;
-    ws.y2.kick(h, &ws.k);
-    f.finish_step(t + dt, &ws.y2).map_err(StepError::Rhs)?;
-    y.clone_from(&ws.y2);
+    y2.kick(h, &ws.k);
+    f.finish_step(t + dt, y2).map_err(StepError::Rhs)?;
+    y.clone_from(y2);
     core::mem::swap(k, &mut ws.k);
     Ok(())
 }

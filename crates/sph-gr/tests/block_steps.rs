@@ -68,6 +68,17 @@ const LP: LeapfrogParams = LeapfrogParams {
 /// `steps` big steps of `levels` bins from the blast's start, each as long as the slowest
 /// particle allows (capped at 0.01); the state and the finest bin used.
 fn run_block(levels: u32, steps: usize, control: TimestepControl) -> (State, Vec<f64>, u32, u64) {
+    run_block_releasing(levels, steps, control, false)
+}
+
+/// As [`run_block`]; with `release`, the system's scratch is freed after every big step (as
+/// the time loop does before a snapshot).
+fn run_block_releasing(
+    levels: u32,
+    steps: usize,
+    control: TimestepControl,
+    release: bool,
+) -> (State, Vec<f64>, u32, u64) {
     let (mut sys, mut y) = blast();
     let mut k = State::zeros(y.len());
     sys.rhs(0.0, &y, &mut k).unwrap();
@@ -96,6 +107,9 @@ fn run_block(levels: u32, steps: usize, control: TimestepControl) -> (State, Vec
         t += big;
         finest = finest.max(s.finest);
         updates += s.updates;
+        if release {
+            sys.release_scratch();
+        }
     }
     (y, sys.nu.clone(), finest, updates)
 }
@@ -164,4 +178,21 @@ fn bins_are_thread_independent_and_spread() {
     );
     assert!(one.arrays().into_iter().flatten().all(|v| v.is_finite()));
     assert_eq!(nu.len(), one.len());
+}
+
+#[test]
+fn releasing_the_scratch_changes_nothing() {
+    // The packed records are remade only for the particles an evaluation touches, so with
+    // bins most of them are left from earlier evaluations: freed, they must not be read.
+    let (kept, _, finest, _) = run_block_releasing(6, 4, GENTLE, false);
+    let (freed, _, _, _) = run_block_releasing(6, 4, GENTLE, true);
+    assert!(
+        finest >= 3,
+        "finest bin {finest}: the test needs inactive particles"
+    );
+    for (i, (a, b)) in kept.arrays().into_iter().zip(freed.arrays()).enumerate() {
+        for p in 0..a.len() {
+            assert_eq!(a[p].to_bits(), b[p].to_bits(), "array {i}, particle {p}");
+        }
+    }
 }

@@ -185,6 +185,19 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.partial_rebuilds = on;
     }
 
+    /// Frees the scratch that the passes keep between evaluations (the pair loop's packed
+    /// records and positions, 320 bytes per particle in 3D; the h-N iteration's solutions;
+    /// the leapfrog's closing scratch state), to be remade by the next evaluation. Results do
+    /// not change (each pass writes its scratch before reading it). For the moments a run
+    /// needs memory for something else: the time loop calls it before gathering a snapshot,
+    /// which is then the run's peak.
+    pub fn release_scratch(&mut self) {
+        self.pack = Default::default();
+        self.pack_xh = Default::default();
+        self.h_work = Default::default();
+        self.finish_work = State::default();
+    }
+
     /// Forgets the candidate neighbour lists: the next evaluation rebuilds them. Never needed
     /// for correctness (the lists check their own validity); for tests and for measuring the
     /// cost of a rebuild.
