@@ -732,7 +732,10 @@ pub(crate) fn main(quick: bool, only: Option<&str>) -> ExitCode {
     }
     crate::plot::init_fonts();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    // `--only cost` runs the cost boxes alone (for a report of their memory and time).
+    let cost_only = only == Some("cost");
     let problems = match problems(quick) {
+        Ok(_) if cost_only => Vec::new(),
         Ok(p) if only.is_some() => {
             let p: Vec<Problem> = p.into_iter().filter(|p| Some(p.key) == only).collect();
             if p.is_empty() {
@@ -810,9 +813,10 @@ pub(crate) fn main(quick: bool, only: Option<&str>) -> ExitCode {
             }
         }
     }
-    // Cost per particle (full sweep only: the 1e6 box needs a few GiB and minutes).
+    // Cost per particle (full sweep, or `--only cost`: the 1e6 box needs a few GiB and
+    // minutes).
     let mut cost = Vec::new();
-    if !quick && only.is_none() {
+    if !quick && (only.is_none() || cost_only) {
         for (side, steps) in [(46usize, 3u64), (100, 2)] {
             let dir = runs.join(format!("cost_box_{side}"));
             eprintln!("accuracy: cost box {side}^3 ...");
