@@ -31,6 +31,7 @@ use grsph_metric::Metric;
 use grsph_sph_gr::con2prim::prim2con_w;
 use grsph_sph_gr::{DissipationModel, Eos, Sph, State};
 use rand::{RngExt, SeedableRng};
+use rayon::prelude::*;
 
 /// The exact radial inflow a run holds its boundaries on.
 #[derive(Clone, Copy, Debug)]
@@ -594,6 +595,7 @@ impl MichelInflow {
         // an ideal gas they depend on u and V only, not on n), the change recorded.
         let oldest_held = self.next_shell.saturating_sub(self.held_shells);
         let mut radii = std::collections::BTreeMap::new();
+        let mut targets: Vec<(usize, [f64; 3])> = Vec::new();
         for a in 0..st.len() {
             let k = ids[a] / self.per_shell;
             let x_old = pos(st, a);
@@ -608,9 +610,24 @@ impl MichelInflow {
             } else {
                 continue;
             };
-            let (v, w, n_ex, _, u) = exact_at(&sys.metric, &self.sol, t, &x);
-            let split = sys.metric.split(&[t, x[0], x[1], x[2]]);
-            let c = prim2con_w(&sys.eos, &split, v, w, n_ex, u);
+            targets.push((a, x));
+        }
+        // The exact states, each particle's alone, in parallel (they were a fifth of a Michel
+        // run's time on one core); the account below is summed in particle order, so the
+        // result does not depend on the threads.
+        let exact: Vec<_> = {
+            let (metric, sol, eos) = (&sys.metric, &self.sol, &sys.eos);
+            targets
+                .par_iter()
+                .map(|&(_, x)| {
+                    let (v, w, n_ex, _, u) = exact_at(metric, sol, t, &x);
+                    let split = metric.split(&[t, x[0], x[1], x[2]]);
+                    prim2con_w(eos, &split, v, w, n_ex, u)
+                })
+                .collect()
+        };
+        for (&(a, x), c) in targets.iter().zip(&exact) {
+            let x_old = pos(st, a);
             let mut before = Ledger::default();
             before.add(nu[a], st.e[a], x_old, mom(st, a));
             let mut after = Ledger::default();
