@@ -11,8 +11,9 @@ use std::path::Path;
 /// Bytes per fluid particle that do not grow with the neighbour number: the state and the
 /// integrator's stages, the derived quantities, the pair loop's packed records, snapshot
 /// buffers. With [`BYTES_PER_LISTED`] this bounds the measured peaks of the 3D box (M6 at
-/// 113 neighbours, 173 listed: 2.75 KiB per particle at 97,336 particles and 2.49 KiB at 1e6,
-/// peak RSS, 2 threads; docs/performance.md, "Memory"), whose model figure is 3.0 KiB.
+/// 113 neighbours, 173 listed: 2.16 KiB per particle at 97,336 particles and 1.88 KiB at 1e6,
+/// peak RSS, 2 threads; docs/performance.md, "Memory"), whose model figure is 3.0 KiB: the
+/// bound is kept for the k-d tree's rebuild, which holds three lists at once.
 pub const FLUID_FIXED_BYTES: f64 = 1024.0;
 
 /// Bytes per listed candidate (the lists reach (1 + skin) R h): 4 for the kept u32 index, times
