@@ -3,39 +3,12 @@
 //! kick-drift-kick): the time loop repeats such a step from `y` itself, without a copy.
 
 use grsph_integrate::{
-    DriftRhs, LeapfrogParams, OdeState, Rhs, SplitState, StepError, Workspace, leapfrog_from,
-    leapfrog_kdk, ssp_rk2_from, ssp_rk3_from,
+    DriftRhs, LeapfrogParams, Rhs, StepError, Workspace, leapfrog_from, leapfrog_kdk, ssp_rk2_from,
+    ssp_rk3_from,
 };
 
-/// (q, p) pairs.
-#[derive(Clone, Debug, PartialEq)]
-struct Qp(f64, f64);
-
-impl OdeState for Qp {
-    fn axpy(&mut self, a: f64, x: &Self) {
-        self.0 += a * x.0;
-        self.1 += a * x.1;
-    }
-    fn lincomb(&mut self, a: f64, b: f64, x: &Self) {
-        self.0 = a * self.0 + b * x.0;
-        self.1 = a * self.1 + b * x.1;
-    }
-}
-
-impl SplitState for Qp {
-    fn drift(&mut self, a: f64, r: &Self) {
-        self.0 += a * r.0;
-    }
-    fn kick(&mut self, a: f64, r: &Self) {
-        self.1 += a * r.1;
-    }
-    fn position_diff(&self, o: &Self) -> f64 {
-        (self.0 - o.0).abs()
-    }
-    fn momentum_diff(&self, o: &Self) -> f64 {
-        (self.1 - o.1).abs()
-    }
-}
+mod common;
+use common::Qp;
 
 /// A non-separable linear flow (q' = a q + p, p' = -q - a p) whose `fail_at`-th call (full
 /// evaluations and drift rates counted together, from 1) fails.

@@ -2,39 +2,12 @@
 //! step sizes and asserts it, not just closeness.
 
 use grsph_integrate::{
-    DriftRhs, LeapfrogParams, OdeState, Rhs, SplitState, TimestepControl, Workspace, leapfrog,
-    leapfrog_kdk, ssp_rk2, ssp_rk3,
+    DriftRhs, LeapfrogParams, Rhs, TimestepControl, Workspace, leapfrog, leapfrog_kdk, ssp_rk2,
+    ssp_rk3,
 };
 
-/// (q, p) pairs.
-#[derive(Clone, Debug, PartialEq)]
-struct Qp(f64, f64);
-
-impl OdeState for Qp {
-    fn axpy(&mut self, a: f64, x: &Self) {
-        self.0 += a * x.0;
-        self.1 += a * x.1;
-    }
-    fn lincomb(&mut self, a: f64, b: f64, x: &Self) {
-        self.0 = a * self.0 + b * x.0;
-        self.1 = a * self.1 + b * x.1;
-    }
-}
-
-impl SplitState for Qp {
-    fn drift(&mut self, a: f64, r: &Self) {
-        self.0 += a * r.0;
-    }
-    fn kick(&mut self, a: f64, r: &Self) {
-        self.1 += a * r.1;
-    }
-    fn position_diff(&self, o: &Self) -> f64 {
-        (self.0 - o.0).abs()
-    }
-    fn momentum_diff(&self, o: &Self) -> f64 {
-        (self.1 - o.1).abs()
-    }
-}
+mod common;
+use common::Qp;
 
 /// Non-separable linear Hamiltonian flow H = b p^2 / 2 + a q p - c q^2 / 2:
 /// q' = a q + b p, p' = c q - a p, i.e. y' = M y with M^2 = -omega^2 I,
