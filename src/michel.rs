@@ -63,7 +63,19 @@ pub(crate) fn exact_at<M: Metric>(
     t: f64,
     x: &[f64; 3],
 ) -> ([f64; 3], f64, f64, f64, f64) {
-    let (ut, s) = time_component(metric, sol, t, x);
+    let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+    exact_with(metric, sol.at(r), t, x)
+}
+
+/// [`exact_at`] with the solution's state at |x| given (a shell's particles share one radius,
+/// so they share one solve of the solution).
+fn exact_with<M: Metric>(
+    metric: &M,
+    s: MichelState,
+    t: f64,
+    x: &[f64; 3],
+) -> ([f64; 3], f64, f64, f64, f64) {
+    let ut = time_component_with(metric, s, t, x);
     let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
     let w_sp = [s.u_r * x[0] / r, s.u_r * x[1] / r, s.u_r * x[2] / r];
     let split = metric.split(&[t, x[0], x[1], x[2]]);
@@ -75,6 +87,12 @@ pub(crate) fn exact_at<M: Metric>(
 fn time_component<M: Metric>(metric: &M, sol: &Inflow, t: f64, x: &[f64; 3]) -> (f64, MichelState) {
     let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
     let s = sol.at(r);
+    (time_component_with(metric, s, t, x), s)
+}
+
+/// u^t of the exact flow at `x`, given the solution's state `s` at |x|.
+fn time_component_with<M: Metric>(metric: &M, s: MichelState, t: f64, x: &[f64; 3]) -> f64 {
+    let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
     let g = metric.g_dn(&[t, x[0], x[1], x[2]]);
     let w_sp = [s.u_r * x[0] / r, s.u_r * x[1] / r, s.u_r * x[2] / r];
     let a = g[0][0];
@@ -86,10 +104,9 @@ fn time_component<M: Metric>(metric: &M, sol: &Inflow, t: f64, x: &[f64; 3]) -> 
         }
     }
     let disc = (b * b - 4.0 * a * c).max(0.0).sqrt();
-    let ut = [(-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)]
+    [(-b + disc) / (2.0 * a), (-b - disc) / (2.0 * a)]
         .into_iter()
-        .fold(f64::NEG_INFINITY, f64::max);
-    (ut, s)
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// The coordinate speed dr/dt = u^r / u^t of the exact flow at radius r (on the +x axis; the
@@ -594,23 +611,27 @@ impl MichelInflow {
         // The held shells and the inner layer on the exact solution (S_i and e per baryon; for
         // an ideal gas they depend on u and V only, not on n), the change recorded.
         let oldest_held = self.next_shell.saturating_sub(self.held_shells);
-        let mut radii = std::collections::BTreeMap::new();
-        let mut targets: Vec<(usize, [f64; 3])> = Vec::new();
+        // A held shell's particles all lie at the shell's radius r, so they share the
+        // solution's state there (one solve of `Inflow::at` a shell: it was most of a Michel
+        // run's time in this pass); an inner-layer particle takes the state at its own |x|.
+        let mut shells = std::collections::BTreeMap::new();
+        let mut targets: Vec<(usize, [f64; 3], Option<MichelState>)> = Vec::new();
         for a in 0..st.len() {
             let k = ids[a] / self.per_shell;
             let x_old = pos(st, a);
             let r_old = radius(x_old);
-            let x = if k >= oldest_held {
-                let r = *radii
-                    .entry(k)
-                    .or_insert_with(|| self.shell_radius(&sys.metric, k, t));
-                x_old.map(|c| c * r / r_old)
+            let (x, state) = if k >= oldest_held {
+                let (r, state) = *shells.entry(k).or_insert_with(|| {
+                    let r = self.shell_radius(&sys.metric, k, t);
+                    (r, self.sol.at(r))
+                });
+                (x_old.map(|c| c * r / r_old), Some(state))
             } else if r_old < self.r_inner {
-                x_old
+                (x_old, None)
             } else {
                 continue;
             };
-            targets.push((a, x));
+            targets.push((a, x, state));
         }
         // The exact states, each particle's alone, in parallel (they were a fifth of a Michel
         // run's time on one core); the account below is summed in particle order, so the
@@ -619,14 +640,17 @@ impl MichelInflow {
             let (metric, sol, eos) = (&sys.metric, &self.sol, &sys.eos);
             targets
                 .par_iter()
-                .map(|&(_, x)| {
-                    let (v, w, n_ex, _, u) = exact_at(metric, sol, t, &x);
+                .map(|&(_, x, state)| {
+                    let (v, w, n_ex, _, u) = match state {
+                        Some(s) => exact_with(metric, s, t, &x),
+                        None => exact_at(metric, sol, t, &x),
+                    };
                     let split = metric.split(&[t, x[0], x[1], x[2]]);
                     prim2con_w(eos, &split, v, w, n_ex, u)
                 })
                 .collect()
         };
-        for (&(a, x), c) in targets.iter().zip(&exact) {
+        for (&(a, x, _), c) in targets.iter().zip(&exact) {
             let x_old = pos(st, a);
             let mut before = Ledger::default();
             before.add(nu[a], st.e[a], x_old, mom(st, a));
