@@ -433,6 +433,38 @@ list = [{ x = [1.2, 0.0, 0.0], u = [0.0, 0.0, 0.0] }]
     );
 }
 
+/// A snapshot write that fails part way through (its temporary name leads to /dev/full, where
+/// every write fails with "no space left") is an error naming the file; the file already at
+/// that name is kept byte for byte and no temporary is left.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_snapshot_write_that_fails_part_way_keeps_the_earlier_file() {
+    let text = tube("[spacetime]\nkind = \"minkowski\"", "");
+    let scene = Scene::from_toml(&text, "tube").unwrap();
+    let dir = tmp("full-disk");
+    let s = run(&scene, &opts(&dir, &text, None, true)).unwrap();
+    let earlier = std::fs::read(&s.snapshots[0]).unwrap();
+    let snap = read_all(&s.snapshots[1]);
+    let tmp_name = dir.join("snapshot_00000.h5.tmp");
+    std::os::unix::fs::symlink("/dev/full", &tmp_name).unwrap();
+    let e = snap.write(&s.snapshots[0]).unwrap_err().to_string();
+    assert!(
+        e.contains("snapshot_00000.h5") && e.contains("cannot write"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&s.snapshots[0]).unwrap(), earlier);
+    assert!(
+        std::fs::symlink_metadata(&tmp_name).is_err(),
+        "the temporary is left"
+    );
+    // The same write to a name with room succeeds and reads back as written.
+    snap.write(&s.snapshots[0]).unwrap();
+    assert_eq!(
+        read_all(&s.snapshots[0]).time.to_bits(),
+        snap.time.to_bits()
+    );
+}
+
 #[test]
 fn corrupt_or_truncated_snapshots_are_errors() {
     let text = tube("[spacetime]\nkind = \"minkowski\"", "");
