@@ -283,3 +283,60 @@ fn the_entropy_rate_is_the_dissipations_heating() {
     assert!(heated > n / 2, "{heated} of {n} particles heated");
     eprintln!("entropy rate against the heating: worst {worst:.2e} of the rates' scale");
 }
+
+/// `Sph::release_scratch` frees the packed records and, in 3D at M6 (about 170 candidates per
+/// particle), the candidate lists; the next right-hand side remakes both, after the particles
+/// have moved, and is bitwise the one of a system that kept them (the sums do not depend on
+/// which superset the lists hold). On Minkowski and on Kerr-Schild, whose packed records differ.
+#[test]
+fn releasing_the_scratch_and_the_lists_changes_no_bit() {
+    fn moved_rhs<M: Metric, Dm: DissipationModel>(
+        (mut sys, mut st): (Sph<M, QuinticSpline, IdealGas, Dm, 3>, State),
+        release: bool,
+    ) -> (State, usize) {
+        if release {
+            sys.release_scratch();
+        }
+        let listed = sys.neighbors.total();
+        // A drift well inside the lists' skin, so that the kept lists stay valid.
+        for a in 0..st.len() {
+            for k in 0..3 {
+                st.x[k][a] += 1e-3 * ((a * (k + 3)) % 7) as f64 / 7.0;
+            }
+        }
+        let mut out = State::zeros(st.len());
+        sys.rhs(0.0, &st, &mut out).unwrap();
+        (out, listed)
+    }
+    let ks = KerrSchild::new(1.0, 0.9).unwrap();
+    type Full = Dissipation<true, true>;
+    let cases = [
+        (
+            moved_rhs(
+                setup::<_, _, Full, 3>(Minkowski, QuinticSpline, 10, 1.0, 0.0, true),
+                false,
+            ),
+            moved_rhs(
+                setup::<_, _, Full, 3>(Minkowski, QuinticSpline, 10, 1.0, 0.0, true),
+                true,
+            ),
+        ),
+        (
+            moved_rhs(
+                setup::<_, _, Full, 3>(ks, QuinticSpline, 10, 1.0, 19.5, false),
+                false,
+            ),
+            moved_rhs(
+                setup::<_, _, Full, 3>(ks, QuinticSpline, 10, 1.0, 19.5, false),
+                true,
+            ),
+        ),
+    ];
+    for ((kept, listed), (released, after)) in cases {
+        assert!(listed > 64 * kept.len(), "{listed} candidates listed");
+        assert_eq!(after, 0, "the lists were not released");
+        for (x, y) in kept.arrays().into_iter().zip(released.arrays()) {
+            assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
+        }
+    }
+}

@@ -189,16 +189,24 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     }
 
     /// Frees the scratch that the passes keep between evaluations (the pair loop's packed
-    /// records and positions, 320 bytes per particle in 3D; the h-N iteration's solutions;
-    /// the leapfrog's closing scratch state), to be remade by the next evaluation. Results do
-    /// not change (each pass writes its scratch before reading it). For the moments a run
-    /// needs memory for something else: the time loop calls it before gathering a snapshot,
-    /// which is then the run's peak.
+    /// records and positions, 184 bytes per particle in 3D on a flat metric with the full
+    /// dissipation, 280 on a curved one; the h-N iteration's solutions; the leapfrog's closing
+    /// scratch state), to be remade by the next evaluation, and the candidate lists where they
+    /// hold more than 64 entries per particle (in 3D at 113 neighbours
+    /// about 170, 0.7 KiB per particle), which the next evaluation then rebuilds. Results do
+    /// not change (each pass writes its scratch before reading it, and no sum depends on which
+    /// superset the lists hold). For the moments a run needs memory for something else: the
+    /// time loop calls it before gathering a snapshot, which would otherwise set the run's
+    /// peak.
     pub fn release_scratch(&mut self) {
         self.pack = Default::default();
         self.pack_xh = Default::default();
         self.h_work = Default::default();
         self.finish_work = State::default();
+        if self.neighbors.total() > RELEASED_LIST_ENTRIES * self.len() {
+            self.cache.invalidate();
+            self.neighbors = NeighborList::default();
+        }
     }
 
     /// Forgets the candidate neighbour lists: the next evaluation rebuilds them. Never needed
@@ -655,6 +663,13 @@ pub(crate) struct CandidateCache<const D: usize> {
 /// base skin: one that outruns its margin step after step (a blast wave's shell) then fails
 /// every few steps instead of every step. Lists are supersets, so no result depends on this.
 const MAX_ROW_SKIN: u8 = 3;
+
+/// Candidate lists of more entries per particle than this (256 bytes) are dropped by
+/// [`Sph::release_scratch`] and rebuilt by the next evaluation: there they would add more to a
+/// snapshot's peak than the snapshot's own copies (about 400 bytes per particle in 3D), and a
+/// rebuild costs less than one step. Shorter lists (1D, and 2D at small kernels) are kept, as
+/// their rebuild would cost more than the memory they hold is worth.
+const RELEASED_LIST_ENTRIES: usize = 64;
 
 impl<const D: usize> CandidateCache<D> {
     fn valid_for(&self, n: usize) -> bool {

@@ -1,9 +1,12 @@
 //! The pair loop in explicit lanes (issue 14). Per particle a:
 //!
-//! 1. **Pack**: once per pass, every particle's side of a pair (position, h, P~, nu, velocity,
-//!    and what the compiled dissipation reads) is written into one contiguous record, so that a
-//!    neighbour is gathered from a few cache lines instead of one line in each of some thirty
-//!    arrays; positions and h are also kept apart, 32 bytes a particle, for step 2.
+//! 1. **Pack**: once per pass, every particle's side of a pair as its neighbours read it (h, P~,
+//!    nu, velocity, and what the compiled dissipation reads) is written into one contiguous
+//!    record, so that a neighbour is gathered from a few cache lines instead of one line in each
+//!    of some thirty arrays; positions and h are also kept apart, 32 bytes a particle, for step
+//!    2. The record holds only the fields a neighbour's side reads ([`Sph::PACKED`]: 19 doubles
+//!    on a flat metric with the full dissipation, 31 on a curved one); particle a's own side,
+//!    with its Omega and, on a flat metric, the constant metric, is made afresh for each a.
 //! 2. **Compact**: the candidates that interact (0 < r < R max(h_a, h_b), the scalar loop's
 //!    test) are collected in list order into blocks of [`LANES`], without a branch on the test:
 //!    the k-th interacting neighbour always goes to lane k mod LANES. The sum is therefore the
@@ -71,8 +74,9 @@ const VEL: usize = 23; // Eulerian velocity, 3
 const GAMMA: usize = 26; // gamma^ij, 6
 const BETA: usize = 32; // shift, 3
 const OMEGA: usize = 35;
-/// Doubles per packed particle.
-pub(super) const RECORD: usize = 36;
+/// Doubles in particle a's own record (the fields from `INV_H` on, up to the compiled
+/// dissipation's last, are also a neighbour's packed record).
+const RECORD: usize = 36;
 
 /// The characteristic speeds of [`char_speeds`] (Banyuls et al. 1997; Font 2008, eq. 42;
 /// docs/equations.md section 3.6) along a unit vector e, rearranged so that all
@@ -121,7 +125,24 @@ impl Signal {
 }
 
 impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, K, E, Dm, D> {
-    /// Particle `a`'s packed record (only the fields the compiled dissipation reads are set).
+    /// The end of the record fields a neighbour's side of a pair reads: the metric's only on a
+    /// curved metric with viscosity (a flat metric's are every particle's own), the
+    /// conductivity's only where it is compiled.
+    const FIELDS: usize = if !M::IS_FLAT && Dm::VISCOSITY {
+        BETA + 3
+    } else if Dm::CONDUCTIVITY {
+        U + 1
+    } else if Dm::VISCOSITY {
+        SIG_K2 + 1
+    } else {
+        N_COMP + 1
+    };
+
+    /// Doubles per packed neighbour record: the fields `INV_H..FIELDS` (the position is read
+    /// from the separate positions and h, and Omega from particle a's side only).
+    pub(super) const PACKED: usize = Self::FIELDS - INV_H;
+
+    /// Particle `a`'s full record (only the fields the compiled dissipation reads are set).
     #[inline(always)]
     fn pack_one(&self, state: &State, a: usize, rec: &mut [f64; RECORD]) {
         let d = &self.derived;
@@ -169,7 +190,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     #[inline(always)]
     fn pair_sums_lanes(
         &self,
-        pack: &[[f64; RECORD]],
+        state: &State,
+        pack: &[f64],
         xh: &[[f64; 4]],
         a: usize,
     ) -> ([f64; 3], f64, f64) {
@@ -181,8 +203,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             }
         }
         let half = [0.5 * len[0], 0.5 * len[1], 0.5 * len[2]];
-        // A copy: nothing written in the loops below can alias it.
-        let ra: [f64; RECORD] = pack[a];
+        // Made here (the packed records hold the neighbours' sides only); nothing written in
+        // the loops below can alias it. The fields the compiled dissipation does not read stay
+        // zero.
+        let mut ra = [0.0; RECORD];
+        self.pack_one(state, a, &mut ra);
         let mut acc = Acc::default();
         // The block's neighbour records, transposed (field, lane); fields the compiled
         // dissipation does not read stay zero.
@@ -246,7 +271,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     #[inline(always)]
     fn pair_block(
         &self,
-        pack: &[[f64; RECORD]],
+        pack: &[f64],
         ra: &[f64; RECORD],
         idx: &[usize; LANES],
         sep: &[Lanes; 3],
@@ -267,19 +292,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let gamma_a: [f64; 6] = core::array::from_fn(|k| ra[GAMMA + k]);
         let beta_a = [ra[BETA], ra[BETA + 1], ra[BETA + 2]];
         {
-            let fields = if !M::IS_FLAT && Dm::VISCOSITY {
-                BETA + 3
-            } else if Dm::CONDUCTIVITY {
-                U + 1
-            } else if Dm::VISCOSITY {
-                SIG_K2 + 1
-            } else {
-                N_COMP + 1
-            };
             for l in 0..LANES {
-                let rec = &pack[idx[l]];
-                for f in INV_H..fields {
-                    rb[f][l] = rec[f];
+                let rec = &pack[idx[l] * Self::PACKED..][..Self::PACKED];
+                for f in INV_H..Self::FIELDS {
+                    rb[f][l] = rec[f - INV_H];
                 }
             }
             let mut x_out: Lanes = [0.0; LANES];
@@ -393,12 +409,16 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         };
         let n = self.len();
         let mut pack = std::mem::take(&mut self.pack.0);
-        pack.resize(n, [0.0; RECORD]);
-        pack.par_iter_mut().enumerate().for_each(|(a, rec)| {
-            if self.is_touched(a) {
-                self.pack_one(state, a, rec);
-            }
-        });
+        pack.resize(n * Self::PACKED, 0.0);
+        pack.par_chunks_mut(Self::PACKED)
+            .enumerate()
+            .for_each(|(a, packed)| {
+                if self.is_touched(a) {
+                    let mut rec = [0.0; RECORD];
+                    self.pack_one(state, a, &mut rec);
+                    packed.copy_from_slice(&rec[INV_H..Self::FIELDS]);
+                }
+            });
         // Positions and h alone, 32 bytes a particle, for the support test of every candidate:
         // of every particle, also those the evaluation does not read (with individual time
         // steps a list can hold particles outside every active support, whose tests must see
@@ -415,6 +435,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.one_sided(out, |this, a| {
             arch.dispatch(Block {
                 sys: this,
+                state,
                 pack: pack_ref,
                 xh: xh_ref,
                 a,
@@ -449,7 +470,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
 /// without the wide instructions).
 struct Block<'a, M, K, E, Dm, const D: usize> {
     sys: &'a Sph<M, K, E, Dm, D>,
-    pack: &'a [[f64; RECORD]],
+    state: &'a State,
+    pack: &'a [f64],
     xh: &'a [[f64; 4]],
     a: usize,
 }
@@ -461,7 +483,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> pulp::W
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
-        self.sys.pair_sums_lanes(self.pack, self.xh, self.a)
+        self.sys
+            .pair_sums_lanes(self.state, self.pack, self.xh, self.a)
     }
 }
 

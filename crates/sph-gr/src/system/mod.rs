@@ -88,7 +88,7 @@ pub struct Sph<M, K, E, Dm, const D: usize> {
     /// predicts its smoothing-length guesses (see [`Sph::predicted_h`]).
     h_rates: HRates,
     /// The pair loop's packed neighbour records (`system/lanes.rs`).
-    pack: Work<[f64; lanes::RECORD]>,
+    pack: Work<f64>,
     pack_xh: Work<[f64; 4]>,
     order: Work<(u64, u32)>,
     perm: Work<u32>,
