@@ -308,31 +308,23 @@ fn releasing_the_scratch_and_the_lists_changes_no_bit() {
         sys.rhs(0.0, &st, &mut out).unwrap();
         (out, listed)
     }
+    // The same system twice (the set-up is seeded), one keeping its scratch, one releasing it.
+    fn both<M: Metric + Clone>(metric: M, origin: f64, periodic: bool) -> [(State, usize); 2] {
+        let make = || {
+            setup::<_, _, Dissipation<true, true>, 3>(
+                metric.clone(),
+                QuinticSpline,
+                10,
+                1.0,
+                origin,
+                periodic,
+            )
+        };
+        [moved_rhs(make(), false), moved_rhs(make(), true)]
+    }
     let ks = KerrSchild::new(1.0, 0.9).unwrap();
-    type Full = Dissipation<true, true>;
-    let cases = [
-        (
-            moved_rhs(
-                setup::<_, _, Full, 3>(Minkowski, QuinticSpline, 10, 1.0, 0.0, true),
-                false,
-            ),
-            moved_rhs(
-                setup::<_, _, Full, 3>(Minkowski, QuinticSpline, 10, 1.0, 0.0, true),
-                true,
-            ),
-        ),
-        (
-            moved_rhs(
-                setup::<_, _, Full, 3>(ks, QuinticSpline, 10, 1.0, 19.5, false),
-                false,
-            ),
-            moved_rhs(
-                setup::<_, _, Full, 3>(ks, QuinticSpline, 10, 1.0, 19.5, false),
-                true,
-            ),
-        ),
-    ];
-    for ((kept, listed), (released, after)) in cases {
+    let cases = [both(Minkowski, 0.0, true), both(ks, 19.5, false)];
+    for [(kept, listed), (released, after)] in cases {
         assert!(listed > 64 * kept.len(), "{listed} candidates listed");
         assert_eq!(after, 0, "the lists were not released");
         for (x, y) in kept.arrays().into_iter().zip(released.arrays()) {
