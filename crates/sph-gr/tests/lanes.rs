@@ -309,10 +309,10 @@ fn releasing_the_scratch_and_the_lists_changes_no_bit() {
         (out, listed)
     }
     // The same system twice (the set-up is seeded), one keeping its scratch, one releasing it.
-    fn both<M: Metric + Clone>(metric: M, origin: f64, periodic: bool) -> [(State, usize); 2] {
+    fn both<M: Metric>(metric: M, origin: f64, periodic: bool) -> [(State, usize); 2] {
         let make = || {
             setup::<_, _, Dissipation<true, true>, 3>(
-                metric.clone(),
+                metric,
                 QuinticSpline,
                 10,
                 1.0,
