@@ -66,10 +66,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 full_this_call = true;
                 // Each further rebuild within one call widens the reach by 1.25: a root far
                 // above the previous h (start-up guesses, skin 0) is then reached in a few.
-                // Only the particles still unsolved widen: the others' roots are known, and
-                // their lists keep the usual reach (widening all of them doubled the
-                // candidates of every later step, until the next full rebuild).
-                self.rebuild_candidates(1.25f64.powi(rebuilt), work)?;
+                self.rebuild_candidates(1.25f64.powi(rebuilt))?;
                 rebuilt += 1;
                 fresh = true;
             }
@@ -216,15 +213,11 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.cache.invalidate();
     }
 
-    /// Rebuilds the candidate lists with reach C_a = (1 + 2^k_a skin) R h_a, times `widen`
-    /// for the particles whose h-N iteration in `work` has not converged (k_a the particle's
-    /// skin level, see `MAX_ROW_SKIN`; capped below half a periodic box), over the current
-    /// positions (linked cells or the k-d tree: `grsph_neighbors::build_neighbor_list`).
-    pub(super) fn rebuild_candidates(
-        &mut self,
-        widen: f64,
-        work: &[HSolution],
-    ) -> Result<(), SphError> {
+    /// Rebuilds the candidate lists with reach C_a = (1 + 2^k_a skin) R h_a times `widen`
+    /// (k_a the particle's skin level, see [`MAX_ROW_SKIN`]; capped
+    /// below half a periodic box), over the current positions (linked cells or the k-d tree:
+    /// `grsph_neighbors::build_neighbor_list`).
+    pub(super) fn rebuild_candidates(&mut self, widen: f64) -> Result<(), SphError> {
         let support = K::SUPPORT;
         // The old lists go first (a rebuild then holds one set of lists, not two), and stay
         // invalid should the build fail.
@@ -239,9 +232,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
         for a in 0..self.len() {
             let skin = self.params.skin * f64::from(1u8 << self.cache.row_skin[a]);
-            let solved = work.get(a).is_some_and(|w| w.status == HStatus::Converged);
-            let w = if solved { 1.0 } else { widen };
-            let mut c = (1.0 + skin) * w * support * self.covered_h(a);
+            let mut c = (1.0 + skin) * widen * support * self.covered_h(a);
             if c > cap {
                 c = cap;
                 capped = true;
