@@ -124,7 +124,7 @@ pub struct Derived {
     pub enthalpy: Vec<f64>,
     /// Coordinate velocity v^i.
     pub v_up: [Vec<f64>; 3],
-    /// Eulerian velocity V^i.
+    /// Eulerian velocity V^i (empty on a flat metric, where V = v).
     pub vel_up: [Vec<f64>; 3],
     /// Generalised Lorentz factor Theta = U^0.
     pub theta: Vec<f64>,
@@ -132,13 +132,15 @@ pub struct Derived {
     pub lorentz: Vec<f64>,
     /// Relativistic sound speed c_s.
     pub cs: Vec<f64>,
-    /// sqrt(-g) at the particle.
+    /// sqrt(-g) at the particle. Empty on a flat metric (`Metric::IS_FLAT`, where it is 1), as
+    /// are `vel_up`, `lapse`, `shift` and `gamma_up`: see [`Derived::resize`].
     pub sqrt_g: Vec<f64>,
-    /// Lapse alpha at the particle.
+    /// Lapse alpha at the particle (empty on a flat metric, where it is 1).
     pub lapse: Vec<f64>,
-    /// Shift beta^i at the particle.
+    /// Shift beta^i at the particle (empty on a flat metric, where it is zero).
     pub shift: [Vec<f64>; 3],
-    /// gamma^ij at the particle, in the order of [`crate::Sym3`] (xx, xy, xz, yy, yz, zz).
+    /// gamma^ij at the particle, in the order of [`crate::Sym3`] (xx, xy, xz, yy, yz, zz); empty
+    /// on a flat metric, where it is the identity.
     pub gamma_up: [Vec<f64>; 6],
     /// Largest characteristic coordinate speed along the D coordinate axes (for the Courant
     /// condition).
@@ -154,7 +156,7 @@ pub struct Derived {
     pub dn_dt: Vec<f64>,
     /// Pressure of the previous evaluation (con2prim's starting guess).
     pub p_guess: Vec<f64>,
-    /// The canonical energy e that (N, S_i, A) imply, with `Thermal::Entropy` (else zero).
+    /// The canonical energy e that (N, S_i, A) imply, with `Thermal::Entropy` (else empty).
     pub e_cons: Vec<f64>,
     /// Particles recovered in the cold limit in the last evaluation (see con2prim).
     pub cold_limit_count: usize,
@@ -175,8 +177,13 @@ pub struct Derived {
 }
 
 impl Derived {
-    /// Resizes every array to `n` particles.
-    pub fn resize(&mut self, n: usize) {
+    /// Resizes the arrays to `n` particles. The metric's arrays (`sqrt_g`, `lapse`, `shift`,
+    /// `gamma_up`, and `vel_up`, which equals `v_up` where lapse is 1 and shift zero) are kept
+    /// only where `metric` is true, and `e_cons` only where `e_cons` is: a system on a flat
+    /// metric, whose components are constants, leaves them empty (112 bytes per particle), and
+    /// one that evolves the energy leaves `e_cons` empty.
+    pub fn resize(&mut self, n: usize, metric: bool, e_cons: bool) {
+        let keep = |kept: bool| if kept { n } else { 0 };
         let Derived {
             h,
             n_comp,
@@ -200,7 +207,7 @@ impl Derived {
             p_tilde,
             dn_dt,
             p_guess,
-            e_cons,
+            e_cons: e_c,
             cold_limit_count: _,
             con2prim_iterations: _,
             slopes: _,
@@ -209,18 +216,28 @@ impl Derived {
             force_matrix_fallbacks: _,
         } = self;
         for a in [
-            h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, sqrt_g, lapse, v_char, v_rel,
-            inv_h, p_tilde, dn_dt, p_guess, e_cons,
+            h, n_comp, omega, nn, u, p, enthalpy, theta, lorentz, cs, v_char, v_rel, inv_h,
+            p_tilde, dn_dt, p_guess,
         ] {
             a.resize(n, 0.0);
         }
-        for a in v_up
-            .iter_mut()
+        for a in v_up.iter_mut() {
+            a.resize(n, 0.0);
+        }
+        for a in [sqrt_g, lapse]
+            .into_iter()
             .chain(vel_up.iter_mut())
             .chain(shift.iter_mut())
             .chain(gamma_up.iter_mut())
         {
-            a.resize(n, 0.0);
+            a.resize(keep(metric), 0.0);
+            if !metric {
+                a.shrink_to_fit();
+            }
+        }
+        e_c.resize(keep(e_cons), 0.0);
+        if !e_cons {
+            e_c.shrink_to_fit();
         }
     }
 }

@@ -4,7 +4,7 @@
 //! thread count.
 
 use grsph_kernel::{CubicSpline, Kernel, QuinticSpline, Wendland, WendlandOrder};
-use grsph_metric::{KerrSchild, Metric, Minkowski};
+use grsph_metric::{AnyMetric, KerrSchild, Metric, Minkowski};
 use grsph_neighbors::BoxDomain;
 use grsph_sph_gr::con2prim::prim2con;
 use grsph_sph_gr::{Dissipation, DissipationModel, IdealGas, PairLoop, Sph, SphParams, State};
@@ -331,4 +331,50 @@ fn releasing_the_scratch_and_the_lists_changes_no_bit() {
             assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
         }
     }
+}
+
+/// Minkowski keeps no per-particle metric arrays (its lapse, shift, gamma^ij and sqrt(-g) are
+/// constants, and V = v); the same spacetime through the general path, which keeps and reads
+/// them (`AnyMetric`, not flat to the compiler), gives the same rates to the last bit: the
+/// constants are the values con2prim stores, and the flat shortcuts perform the same IEEE
+/// operations on them.
+#[test]
+fn a_flat_metric_keeps_no_metric_arrays_and_changes_no_bit() {
+    fn rates<M: Metric>(
+        sys: &mut Sph<M, QuinticSpline, IdealGas, Dissipation<true, true>, 3>,
+        st: &State,
+    ) -> (State, Vec<f64>) {
+        let mut out = State::zeros(st.len());
+        sys.rhs(0.0, st, &mut out).unwrap();
+        (out, sys.derived.dn_dt.clone())
+    }
+    let (mut flat, st_flat) =
+        setup::<_, _, Dissipation<true, true>, 3>(Minkowski, QuinticSpline, 8, 1.0, 0.0, true);
+    let (mut general, st_general) = setup::<_, _, Dissipation<true, true>, 3>(
+        AnyMetric::Minkowski(Minkowski),
+        QuinticSpline,
+        8,
+        1.0,
+        0.0,
+        true,
+    );
+    let n = st_flat.len();
+    let d = &flat.derived;
+    assert!(d.lapse.is_empty() && d.sqrt_g.is_empty());
+    assert!(d.shift.iter().chain(&d.vel_up).all(Vec::is_empty));
+    assert!(d.gamma_up.iter().all(Vec::is_empty));
+    assert!(d.e_cons.is_empty(), "the energy form keeps no e_cons");
+    let g = &general.derived;
+    assert!(g.lapse.len() == n && g.gamma_up.iter().all(|c| c.len() == n));
+    assert_eq!(st_flat, st_general, "the two set-ups differ");
+    let (a, dn_a) = rates(&mut flat, &st_flat);
+    let (b, dn_b) = rates(&mut general, &st_general);
+    for (x, y) in a.arrays().into_iter().zip(b.arrays()) {
+        assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
+    }
+    assert!(
+        dn_a.iter()
+            .zip(&dn_b)
+            .all(|(p, q)| p.to_bits() == q.to_bits())
+    );
 }

@@ -24,7 +24,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 particles: n,
             });
         }
-        self.derived.resize(n);
+        self.resize_derived(n);
         self.points.clear();
         for a in 0..n {
             let mut p: [f64; D] = core::array::from_fn(|k| state.x[k][a]);

@@ -224,12 +224,12 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     #[inline]
     pub(super) fn signal_speed(&self, a: usize, e: &[f64; 3]) -> f64 {
         let d = &self.derived;
-        let g = Sym3(core::array::from_fn(|k| d.gamma_up[k][a]));
+        let m = self.metric_at(a);
         let (lp, lm) = char_speeds(
-            d.lapse[a],
-            &[d.shift[0][a], d.shift[1][a], d.shift[2][a]],
-            &g,
-            &[d.vel_up[0][a], d.vel_up[1][a], d.vel_up[2][a]],
+            m.lapse,
+            &m.shift,
+            &m.gamma_up,
+            &m.vel_up,
             d.lorentz[a],
             d.cs[a],
             e,
@@ -446,7 +446,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 continue;
             }
             let v_ds: f64 = (0..3).map(|k| d.v_up[k][a] * out.s_dn[k][a]).sum();
-            let pressure = d.p[a] * d.sqrt_g[a] / (d.n_comp[a] * d.n_comp[a]) * d.dn_dt[a];
+            let sqrt_g = self.metric_at(a).sqrt_g;
+            let pressure = d.p[a] * sqrt_g / (d.n_comp[a] * d.n_comp[a]) * d.dn_dt[a];
             let heat = out.e[a] - v_ds - out.entropy[a] - pressure;
             let per_heat = self.eos.entropy_per_heat(d.n[a]).unwrap_or(0.0);
             out.entropy[a] = per_heat * d.theta[a] * heat;

@@ -102,11 +102,11 @@ struct Acc {
 
 impl Signal {
     #[inline(always)]
-    fn of(d: &Derived, a: usize) -> Self {
+    fn of(d: &Derived, a: usize, lapse: f64) -> Self {
         let omv2 = 1.0 / (d.lorentz[a] * d.lorentz[a]);
         let c2 = d.cs[a] * d.cs[a];
         let den = 1.0 - (1.0 - omv2) * c2;
-        let big_a = d.lapse[a] / den;
+        let big_a = lapse / den;
         Self {
             ak3: big_a * (1.0 - c2),
             acs: big_a * d.cs[a],
@@ -157,25 +157,24 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         rec[N_COMP] = d.n_comp[a];
         rec[OMEGA] = d.omega[a];
         if Dm::VISCOSITY {
+            let m = self.metric_at(a);
             debug_assert!(
-                !M::IS_FLAT || trivial_split(d, a),
+                !M::IS_FLAT || trivial_split(&m, [d.v_up[0][a], d.v_up[1][a], d.v_up[2][a]]),
                 "a flat metric with lapse {} and shift {:?}: the pair loop's flat shortcut needs \
                  lapse 1 and zero shift",
-                d.lapse[a],
-                [d.shift[0][a], d.shift[1][a], d.shift[2][a]]
+                m.lapse,
+                m.shift
             );
             for k in 0..3 {
                 rec[S + k] = state.s_dn[k][a];
-                rec[VEL + k] = d.vel_up[k][a];
-                rec[BETA + k] = d.shift[k][a];
+                rec[VEL + k] = m.vel_up[k];
+                rec[BETA + k] = m.shift[k];
             }
             rec[ALPHA] = state.alpha_av[a];
-            let sig = Signal::of(d, a);
+            let sig = Signal::of(d, a, m.lapse);
             (rec[SIG_AK3], rec[SIG_ACS], rec[SIG_K1], rec[SIG_K2]) =
                 (sig.ak3, sig.acs, sig.k1, sig.k2);
-            for k in 0..6 {
-                rec[GAMMA + k] = d.gamma_up[k][a];
-            }
+            rec[GAMMA..GAMMA + 6].copy_from_slice(&m.gamma_up.0);
         }
         if Dm::CONDUCTIVITY {
             rec[RHO] = d.n[a] * d.enthalpy[a];
@@ -488,10 +487,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> pulp::W
     }
 }
 
-/// Lapse 1, zero shift and V = v at particle `a`: the flat-metric shortcut of `pair_block` (V = v,
+/// Lapse 1, zero shift and V = v at a particle: the flat-metric shortcut of `pair_block` (V = v,
 /// every particle with a's gamma^ij and shift) holds for Minkowski in Cartesian coordinates, the
 /// one flat metric. Exact comparisons: the components are constants.
 #[allow(clippy::float_cmp)]
-fn trivial_split(d: &Derived, a: usize) -> bool {
-    d.lapse[a] == 1.0 && (0..3).all(|k| d.shift[k][a] == 0.0 && d.vel_up[k][a] == d.v_up[k][a])
+fn trivial_split(m: &super::AtParticle, v_up: [f64; 3]) -> bool {
+    m.lapse == 1.0 && (0..3).all(|k| m.shift[k] == 0.0 && m.vel_up[k] == v_up[k])
 }

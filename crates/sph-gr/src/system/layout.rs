@@ -86,7 +86,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             std::mem::take(&mut self.derived.h),
             std::mem::take(&mut self.derived.p_guess),
         );
-        self.derived.resize(m);
+        self.resize_derived(m);
         self.derived.h = h;
         self.derived.p_guess = p_guess;
         // Per-particle density times (individual time steps) no longer match the particles:

@@ -12,6 +12,16 @@ use grsph_neighbors::{BoxDomain, NeighborList};
 use rayon::prelude::*;
 use std::marker::PhantomData;
 
+/// The metric's data at one particle ([`Sph::metric_at`]).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct AtParticle {
+    lapse: f64,
+    shift: [f64; 3],
+    gamma_up: Sym3,
+    vel_up: [f64; 3],
+    sqrt_g: f64,
+}
+
 mod block;
 mod density;
 mod entropy;
@@ -156,7 +166,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
         let n = nu.len();
         let mut derived = Derived::default();
-        derived.resize(n);
+        derived.resize(n, !M::IS_FLAT, params.thermal == crate::Thermal::Entropy);
         derived.h.fill(h_guess);
         Ok(Self {
             metric,
@@ -225,6 +235,41 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             Vec::new()
         };
         Ok(())
+    }
+
+    /// [`Derived::resize`] to `n` particles, with the arrays this system's metric and thermal
+    /// form read.
+    pub(super) fn resize_derived(&mut self, n: usize) {
+        let entropy = self.params.thermal == crate::Thermal::Entropy;
+        self.derived.resize(n, !M::IS_FLAT, entropy);
+    }
+
+    /// The metric's 3+1 data at particle `a`, and its Eulerian velocity: as con2prim stored them
+    /// on a curved metric; on a flat one (constant components, whose per-particle arrays stay
+    /// empty) the metric's own split, the same at every event, with V^i = (v^i + beta^i) / alpha
+    /// (V = v exactly in Minkowski's Cartesian coordinates).
+    #[inline(always)]
+    pub(super) fn metric_at(&self, a: usize) -> AtParticle {
+        let d = &self.derived;
+        if M::IS_FLAT {
+            let ev = [0.0; 4];
+            let s = self.metric.split(&ev);
+            AtParticle {
+                lapse: s.alpha,
+                shift: s.beta_up,
+                gamma_up: Sym3::from_matrix(&s.gamma_up),
+                vel_up: core::array::from_fn(|k| (d.v_up[k][a] + s.beta_up[k]) / s.alpha),
+                sqrt_g: self.metric.sqrt_minus_g(&ev),
+            }
+        } else {
+            AtParticle {
+                lapse: d.lapse[a],
+                shift: [d.shift[0][a], d.shift[1][a], d.shift[2][a]],
+                gamma_up: Sym3(core::array::from_fn(|k| d.gamma_up[k][a])),
+                vel_up: [d.vel_up[0][a], d.vel_up[1][a], d.vel_up[2][a]],
+                sqrt_g: d.sqrt_g[a],
+            }
+        }
     }
 
     /// True unless an evaluation of some particles is in progress that does not read `a`.

@@ -163,12 +163,13 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             d.u[a] = o.prim.u;
             d.p[a] = o.prim.p;
             d.p_guess[a] = o.prim.p;
-            d.e_cons[a] = o.e_cons;
+            // Kept only in the entropy form (`Derived::resize`); zero in the energy form.
+            if let Some(slot) = d.e_cons.get_mut(a) {
+                *slot = o.e_cons;
+            }
             d.enthalpy[a] = o.prim.enthalpy;
             d.theta[a] = o.prim.theta;
             d.cs[a] = o.cs;
-            d.sqrt_g[a] = o.sqrt_g;
-            d.lapse[a] = o.alpha;
             d.lorentz[a] = o.prim.lorentz;
             d.v_char[a] = o.v_char;
             d.v_rel[a] = o.v_rel;
@@ -178,12 +179,19 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             d.con2prim_iterations += u64::from(o.prim.iterations);
             for k in 0..3 {
                 d.v_up[k][a] = o.prim.v_up[k];
-                d.vel_up[k][a] = o.prim.vel_up[k];
-                d.shift[k][a] = o.beta[k];
                 out.s_dn[k][a] = o.grav[k];
             }
-            for k in 0..6 {
-                d.gamma_up[k][a] = o.gamma_up.0[k];
+            // A flat metric's are constants (`Sph::metric_at`), not kept per particle.
+            if !M::IS_FLAT {
+                d.sqrt_g[a] = o.sqrt_g;
+                d.lapse[a] = o.alpha;
+                for k in 0..3 {
+                    d.vel_up[k][a] = o.prim.vel_up[k];
+                    d.shift[k][a] = o.beta[k];
+                }
+                for k in 0..6 {
+                    d.gamma_up[k][a] = o.gamma_up.0[k];
+                }
             }
             // eq. (39): de/dt gets -(sqrt(-g) / 2N) T^{mu nu} d_t g_{mu nu}.
             out.e[a] = -o.grav_t;
