@@ -68,6 +68,20 @@ fn bad_michel_scenes_are_rejected_naming_the_key() {
         e.contains("particles.outer_radius") && e.contains('2'),
         "{e}"
     );
+    // An inner layer held on the Schwarzschild state must lie outside a spinning hole's
+    // ergoregion (|x| up to sqrt(4 + a^2) = 2.06 M at a = 0.5); without spin, or without a
+    // layer, or with the layer outside it, the scene is accepted.
+    let layer = "accretion_radius = 2.05\ninner_boundary_radius = 3.0\nouter_radius = 16.0";
+    let e = err("0.5", layer);
+    assert!(
+        e.contains("particles.accretion_radius") && e.contains("2.05") && e.contains("ergoregion"),
+        "{e}"
+    );
+    assert!(Scene::from_toml(&scene("0.0", layer, 1000, 1.0), "m.toml").is_ok());
+    let no_layer = "accretion_radius = 2.05\nouter_radius = 16.0";
+    assert!(Scene::from_toml(&scene("0.5", no_layer, 1000, 1.0), "m.toml").is_ok());
+    let outside = "accretion_radius = 2.1\ninner_boundary_radius = 3.0\nouter_radius = 16.0";
+    assert!(Scene::from_toml(&scene("0.5", outside, 1000, 1.0), "m.toml").is_ok());
 }
 
 #[test]

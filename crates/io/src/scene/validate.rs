@@ -901,6 +901,28 @@ impl Scene {
                 ),
             ));
         }
+        // The inner layer is set to the Schwarzschild radial state at its |x| every step. On a
+        // spinning hole that state fixes u^t only outside the ergoregion: where g_tt > 0 both
+        // roots of g_{mu nu} u^mu u^nu = -1 for its u^i are future-directed, or neither is real
+        // (slow inflow), so the set-up would pick one or clamp. The ergoregion's largest |x| is
+        // sqrt(4 M^2 + a^2), on the equator.
+        let ergo = (4.0 * mass * mass + spin * spin).sqrt();
+        if let Some(rb) = inner_boundary_radius
+            && spin != 0.0
+            && rb > accretion_radius
+            && accretion_radius < ergo
+        {
+            errs.push(bad(
+                "particles.accretion_radius",
+                accretion_radius.to_string(),
+                &format!(
+                    "with an inner layer (inner_boundary_radius = {rb}) on a spinning hole \
+                     (spin = {spin}) the layer is held on the Schwarzschild radial state, which \
+                     has no physical counterpart inside the ergoregion: need accretion_radius \
+                     >= sqrt(4 M^2 + a^2) = {ergo}, or no inner layer"
+                ),
+            ));
+        }
         if !(outer_radius > accretion_radius) {
             errs.push(bad(
                 "particles.outer_radius",
