@@ -904,8 +904,10 @@ impl Scene {
         // The inner layer is set to the Schwarzschild radial state at its |x| every step. On a
         // spinning hole that state fixes u^t only outside the ergoregion: where g_tt > 0 both
         // roots of g_{mu nu} u^mu u^nu = -1 for its u^i are future-directed, or neither is real
-        // (slow inflow), so the set-up would pick one or clamp. The ergoregion's largest |x| is
-        // sqrt(4 M^2 + a^2), on the equator.
+        // (slow inflow), so the set-up would pick one or clamp. The ergosurface is
+        // r = M + sqrt(M^2 - a^2 cos^2 theta) (e.g. Visser 2007, arXiv:0706.0622, sec. 3), at
+        // Kerr-Schild |x|^2 = r^2 + a^2 sin^2 theta: its largest |x| is sqrt(4 M^2 + a^2), on
+        // the equator.
         let ergo = (4.0 * mass * mass + spin * spin).sqrt();
         if let Some(rb) = inner_boundary_radius
             && spin != 0.0

@@ -247,7 +247,8 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// The metric's 3+1 data at particle `a`, and its Eulerian velocity: as con2prim stored them
     /// on a curved metric; on a flat one (constant components, whose per-particle arrays stay
     /// empty) the metric's own split, the same at every event, with V^i = (v^i + beta^i) / alpha
-    /// (V = v exactly in Minkowski's Cartesian coordinates).
+    /// from v^i = alpha V^i - beta^i (Rosswog 2010 eq. 3 with the 3+1 split, docs/equations.md;
+    /// V = v exactly in Minkowski's Cartesian coordinates).
     #[inline(always)]
     pub(super) fn metric_at(&self, a: usize) -> AtParticle {
         let d = &self.derived;
