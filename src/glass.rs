@@ -106,7 +106,7 @@ fn relax<K: Kernel, const D: usize>(
     let density = |x: &[[f64; D]], lists: &grsph_neighbors::NeighborList, n: &mut [f64]| {
         n.par_iter_mut().enumerate().for_each(|(a, na)| {
             let mut s = w0;
-            for &b in lists.neighbors(a) {
+            for b in lists.neighbors(a) {
                 let r = norm(&domain.separation(&x[a], &x[b as usize]));
                 s += kernel.w::<D>(r, h);
             }
@@ -119,7 +119,7 @@ fn relax<K: Kernel, const D: usize>(
             .into_par_iter()
             .map(|a| {
                 let mut f = [0.0; D];
-                for &b in lists.neighbors(a) {
+                for b in lists.neighbors(a) {
                     let b = b as usize;
                     let sep = domain.separation(&x[a], &x[b]);
                     let r = norm(&sep);

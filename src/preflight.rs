@@ -16,9 +16,11 @@ use std::path::Path;
 /// bound is kept for the k-d tree's rebuild, which holds three lists at once.
 pub const FLUID_FIXED_BYTES: f64 = 1024.0;
 
-/// Bytes per listed candidate (the lists reach (1 + skin) R h): 4 for the kept u32 index, times
-/// three for a rebuild through the k-d tree, where the gather rows, their transpose and the
-/// merged lists are alive together (a rebuild on linked cells holds about 1.1 lists).
+/// Bytes per listed candidate (the lists reach (1 + skin) R h), a bound set by a rebuild
+/// through the k-d tree, where the gather rows and their transpose (4 bytes per entry each, u32
+/// indices) and the merged, gap-encoded lists are alive together. The kept lists take about
+/// 1.04 bytes per entry over a Morton-ordered 3D set and 2 over one in random order at 1e6
+/// particles (`grsph_neighbors::Row`; a rebuild on linked cells holds about 1.1 lists).
 pub const BYTES_PER_LISTED: f64 = 12.0;
 
 /// Peak bytes per particle of a fluid run in `d` dimensions with smoothing lengths of `eta`

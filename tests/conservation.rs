@@ -66,7 +66,7 @@ fn sums<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
                 + (vy * sx).abs()
                 + (x * grav.s_dn[1][a]).abs()
                 + (y * grav.s_dn[0][a]).abs());
-        for &b in sys.neighbors.neighbors(a) {
+        for b in sys.neighbors.neighbors(a) {
             let (ds, de) = sys.pair_rates(st, a, b as usize);
             let w = nu_a * sys.nu[b as usize];
             let ds = ds.iter().map(|c| c.abs()).sum::<f64>();

@@ -63,7 +63,7 @@ fn the_corrected_gradient_is_exact_for_linear_fields() {
         }
         let mut s = [[0.0; 3]; 3];
         let reach = M6::SUPPORT * d.h[a];
-        for &b in sys.neighbors.neighbors(a) {
+        for b in sys.neighbors.neighbors(a) {
             let b = b as usize;
             let sep: [f64; 3] = core::array::from_fn(|k| st.x[k][a] - st.x[k][b]);
             let r = sep.iter().map(|x| x * x).sum::<f64>().sqrt();

@@ -217,13 +217,15 @@ pub(crate) fn build<const D: usize>(
     // done so far project, plus 2% (a large block grows in place, without a copy), never by
     // doubling; what is left unused is returned at the end (`NeighborList::trimmed`). The
     // rebuild's peak is then within a few per cent of the finished list.
-    let mut offsets = Vec::with_capacity(n + 1);
-    offsets.push(0);
-    let mut indices: Vec<u32> = Vec::with_capacity((0.9 * expected).min(tests) as usize);
-    let chunk_rows = |chunk: usize| -> (Vec<u32>, Vec<u32>) {
+    // Rows are encoded at about a byte per entry over a Morton-ordered set (`row.rs`), so the
+    // bytes are reserved as the entries would be.
+    let mut list = crate::NeighborList::with_capacity(n, (0.9 * expected).min(tests) as usize);
+    // Each chunk's rows, encoded: their lengths in bytes, the bytes, and their entries.
+    let chunk_rows = |chunk: usize| -> (Vec<u32>, Vec<u8>, usize) {
         let range = chunk * CHUNK..((chunk + 1) * CHUNK).min(n);
         let mut lens = Vec::with_capacity(range.len());
         let mut flat = Vec::new();
+        let mut entries = 0;
         let mut row: Vec<u32> = Vec::new();
         let mut runs: Vec<(usize, usize, [f64; D])> = Vec::new();
         let mut r2 = [0.0f64; 64];
@@ -272,32 +274,32 @@ pub(crate) fn build<const D: usize>(
             }
             let kept = &mut row[..len];
             kept.sort_unstable();
-            flat.extend_from_slice(kept);
-            lens.push(len as u32);
+            let start = flat.len();
+            crate::row::encode(kept, &mut flat);
+            lens.push((flat.len() - start) as u32);
+            entries += len;
         }
-        (lens, flat)
+        (lens, flat, entries)
     };
     let chunks = n.div_ceil(CHUNK);
     for wave in (0..chunks).step_by(WAVE) {
-        let rows: Vec<(Vec<u32>, Vec<u32>)> = (wave..(wave + WAVE).min(chunks))
+        let rows: Vec<(Vec<u32>, Vec<u8>, usize)> = (wave..(wave + WAVE).min(chunks))
             .into_par_iter()
             .map(chunk_rows)
             .collect();
-        let wave_entries: usize = rows.iter().map(|(_, flat)| flat.len()).sum();
-        let after = indices.len() + wave_entries;
-        if after > indices.capacity() {
+        let wave_bytes: usize = rows.iter().map(|(_, flat, _)| flat.len()).sum();
+        let (held, reserved) = list.encoded_bytes();
+        let after = held + wave_bytes;
+        if after > reserved {
             let rows_done = (((wave + WAVE) * CHUNK).min(n)).max(1);
             let projected = (after as f64 * n as f64 / rows_done as f64 * 1.02) as usize;
-            indices.reserve_exact(projected.max(after) - indices.len());
+            list.reserve_bytes(projected.max(after) - held);
         }
-        for (lens, flat) in &rows {
-            for &l in lens {
-                offsets.push(offsets.last().copied().unwrap_or(0) + l as usize);
-            }
-            indices.extend_from_slice(flat);
+        for (lens, flat, entries) in &rows {
+            list.push_encoded(flat, lens, *entries);
         }
     }
-    Some(crate::NeighborList { offsets, indices }.trimmed())
+    Some(list.trimmed())
 }
 
 impl<const D: usize> Grid<D> {

@@ -8,7 +8,9 @@
 //!   convention, which requires every search radius to be below half the box length (checked).
 //! - [`NeighborList`] is compressed sparse row (CSR): for particle a, `neighbors(a)` is the
 //!   sorted list of all b != a with |r_ab| < max(R h_a, R h_b), so both the h_a and the h_b terms
-//!   of Rosswog (2010) eqs. (30) and (39) are complete.
+//!   of Rosswog (2010) eqs. (30) and (39) are complete. Each row is stored as the gaps between
+//!   its indices, one byte for a gap below 128 ([`Row`]): about 1.04 bytes per entry over a
+//!   Morton-ordered 3D set, where `u32` indices take four. Rows are read in order.
 //! - Results do not depend on the number of threads: every list is sorted by index, and the
 //!   order of work never reaches the output.
 //! - [`NeighborList::update_rows`] searches again, in place, the rows of some particles (those
@@ -26,11 +28,11 @@
 //! let points: Vec<[f64; 1]> = (0..10).map(|i| [i as f64 * 0.1]).collect();
 //! let h = vec![0.06; 10];
 //! let open = build_neighbor_list(&points, &h, 2.0, BoxDomain::open()).unwrap();
-//! assert_eq!(open.neighbors(5), &[4, 6]);
-//! assert_eq!(open.neighbors(0), &[1]);
+//! assert_eq!(open.neighbors(5).to_vec(), [4, 6]);
+//! assert_eq!(open.neighbors(0).to_vec(), [1]);
 //! let periodic = BoxDomain::new([0.0], [1.0], [true]);
 //! let wrapped = build_neighbor_list(&points, &h, 2.0, periodic).unwrap();
-//! assert_eq!(wrapped.neighbors(0), &[1, 9]);
+//! assert_eq!(wrapped.neighbors(0).to_vec(), [1, 9]);
 //! ```
 
 use kiddo::{ImmutableKdTree, QueryScratch, SquaredEuclidean};
@@ -38,8 +40,10 @@ use rayon::prelude::*;
 
 mod domain;
 mod grid;
+mod row;
 mod update;
 pub use domain::BoxDomain;
+pub use row::{Row, RowIter};
 pub use update::RowUpdate;
 
 /// Errors of the neighbour search; each names the particle, axis and value at fault.
@@ -149,32 +153,78 @@ impl core::fmt::Display for NeighborError {
 
 impl std::error::Error for NeighborError {}
 
-/// Neighbour lists in compressed sparse row form.
+/// Neighbour lists in compressed sparse row form, each row gap-encoded ([`Row`]; about one
+/// byte per entry over a Morton-ordered set, against four for `u32` indices).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct NeighborList {
-    /// `offsets[a]..offsets[a + 1]` indexes particle a's neighbours in `indices`.
-    pub offsets: Vec<usize>,
-    /// Neighbour indices, sorted ascending within each particle's range.
-    pub indices: Vec<u32>,
+    /// `offsets[a]..offsets[a + 1]` is particle a's row in `bytes`.
+    offsets: Vec<usize>,
+    /// The rows, each as the gaps between its sorted indices (see [`Row`]).
+    bytes: Vec<u8>,
+    /// The entries of all rows.
+    entries: usize,
 }
 
 impl NeighborList {
+    /// An empty list (no particles) to which rows are appended in particle order with
+    /// [`NeighborList::push_row`], with room reserved for `bytes` bytes of rows.
+    pub(crate) fn with_capacity(rows: usize, bytes: usize) -> Self {
+        let mut offsets = Vec::with_capacity(rows + 1);
+        offsets.push(0);
+        Self {
+            offsets,
+            bytes: Vec::with_capacity(bytes),
+            entries: 0,
+        }
+    }
+
+    /// Appends the next particle's row (sorted ascending, no repeats).
+    pub(crate) fn push_row(&mut self, row: &[u32]) {
+        row::encode(row, &mut self.bytes);
+        self.offsets.push(self.bytes.len());
+        self.entries += row.len();
+    }
+
+    /// Appends rows already encoded: `bytes` holds them one after another, `lens[k]` is the
+    /// k-th row's length in bytes and `entries` the entries of them all.
+    pub(crate) fn push_encoded(&mut self, bytes: &[u8], lens: &[u32], entries: usize) {
+        let mut end = self.bytes.len();
+        for &l in lens {
+            end += l as usize;
+            self.offsets.push(end);
+        }
+        self.bytes.extend_from_slice(bytes);
+        debug_assert_eq!(self.bytes.len(), end);
+        self.entries += entries;
+    }
+
+    /// Room for `additional` more bytes of rows, reserved exactly (a large block grows in
+    /// place).
+    pub(crate) fn reserve_bytes(&mut self, additional: usize) {
+        self.bytes.reserve_exact(additional);
+    }
+
+    /// The bytes of rows held, and the bytes reserved for them.
+    pub fn encoded_bytes(&self) -> (usize, usize) {
+        (self.bytes.len(), self.bytes.capacity())
+    }
+
     /// A freshly built list without the reservation it did not use. A full build reserves
-    /// from an estimate of its entries (10-20% above the lists of a uniform 3D box); the
-    /// unused part is returned here, so that the lists a run keeps hold what they list (at
-    /// 1e6 particles in 3D the reservation was about 200 bytes per particle). Large blocks
-    /// shrink in place (no copy).
+    /// from an estimate of its entries; the unused part is returned here, so that the lists a
+    /// run keeps hold what they list. Large blocks shrink in place (no copy).
     fn trimmed(mut self) -> Self {
-        if self.indices.capacity() - self.indices.len() > self.indices.len() / 64 {
-            self.indices.shrink_to_fit();
+        if self.bytes.capacity() - self.bytes.len() > self.bytes.len() / 64 {
+            self.bytes.shrink_to_fit();
         }
         self
     }
 
     /// The neighbours of particle `a` (excluding a itself), sorted.
     #[inline]
-    pub fn neighbors(&self, a: usize) -> &[u32] {
-        &self.indices[self.offsets[a]..self.offsets[a + 1]]
+    pub fn neighbors(&self, a: usize) -> Row<'_> {
+        Row {
+            bytes: &self.bytes[self.offsets[a]..self.offsets[a + 1]],
+        }
     }
 
     /// Number of particles.
@@ -189,7 +239,7 @@ impl NeighborList {
 
     /// Total number of (directed) neighbour entries.
     pub fn total(&self) -> usize {
-        self.indices.len()
+        self.entries
     }
 }
 
@@ -475,9 +525,9 @@ fn symmetrise(gather: &[Vec<u32>]) -> NeighborList {
     // of rows at a time, so that the merged rows in flight stay bounded. Each row holds at least
     // its gather entries, so the list is reserved for their total plus an eighth (near-uniform
     // radii need little more), growing as a Vec does beyond that.
-    let mut offsets = Vec::with_capacity(n + 1);
-    offsets.push(0);
-    let mut indices = Vec::with_capacity(counts[n] + counts[n] / 8);
+    // A byte per entry is what a Morton-ordered set takes (rows of other orders grow the list
+    // as a Vec does).
+    let mut list = NeighborList::with_capacity(n, counts[n] + counts[n] / 8);
     const ROWS_PER_WAVE: usize = 1 << 15;
     for first in (0..n).step_by(ROWS_PER_WAVE) {
         let rows: Vec<Vec<u32>> = (first..(first + ROWS_PER_WAVE).min(n))
@@ -485,11 +535,10 @@ fn symmetrise(gather: &[Vec<u32>]) -> NeighborList {
             .map(|a| merge_sorted(&gather[a], &transposed[counts[a]..counts[a + 1]]))
             .collect();
         for row in rows {
-            indices.extend_from_slice(&row);
-            offsets.push(indices.len());
+            list.push_row(&row);
         }
     }
-    NeighborList { offsets, indices }.trimmed()
+    list.trimmed()
 }
 
 /// Sorted union without duplicates of two sorted slices.

@@ -1,6 +1,7 @@
 //! Rebuilding some rows of a candidate list, in place, for the particles whose lists no longer
 //! hold (so that a few fast particles do not rebuild everyone's lists).
 
+use crate::row::{self, Row};
 use crate::{BoxDomain, NeighborError, NeighborList, Scratch, Search, check_points};
 use rayon::prelude::*;
 
@@ -108,56 +109,70 @@ impl NeighborList {
                 &added[add_count[a]..add_count[a + 1]]
             }
         };
-        // New offsets: a row without gains keeps its length, the others take the sizes of the
-        // unions.
+        // New offsets: a row without gains keeps its bytes, the others take the encoded sizes
+        // of the unions.
         let old_offsets = std::mem::take(&mut self.offsets);
         let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0usize);
+        let mut union = Vec::new();
+        let before = self.entries;
+        let mut entries = 0;
         for a in 0..n {
-            let old = &self.indices[old_offsets[a]..old_offsets[a + 1]];
+            let old = Row {
+                bytes: &self.bytes[old_offsets[a]..old_offsets[a + 1]],
+            };
             let g = gain(a);
             let l = if g.is_empty() {
-                old.len()
+                entries += old.len();
+                old.encoded_bytes()
             } else {
-                union_len(old, g)
+                union_into(old, g, &mut union);
+                entries += union.len();
+                row::encoded_len(&union)
             };
             offsets.push(offsets[a] + l);
         }
         let total = offsets[n];
-        let before = self.indices.len();
         // Room for a few more updates beyond this one (an eighth more), so that a run that
         // updates rows at every evaluation does not reallocate at every one.
-        if total > self.indices.capacity() {
-            self.indices.reserve_exact(total - before + total / 8);
+        if total > self.bytes.capacity() {
+            self.bytes
+                .reserve_exact(total - self.bytes.len() + total / 8);
         }
-        self.indices.resize(total, 0);
-        // Every row grows or keeps its length, so each new range starts at or after its old
-        // one: merging rows from the last to the first, each from its back, never overwrites
-        // an entry not yet read. A run of rows without gains moves as one block; below the
-        // first row with a gain nothing moves.
+        self.bytes.resize(total, 0);
+        // Every row grows or keeps its bytes (a gap split in two takes at least its own
+        // bytes: ceil(bits(x + y) / 7) <= ceil(bits(x) / 7) + ceil(bits(y) / 7)), so each new
+        // range starts at or after its old one: rewriting rows from the last to the first
+        // never overwrites a byte not yet read. A row with gains is read whole before it is
+        // written. A run of rows without gains moves as one block; below the first row with a
+        // gain nothing moves.
         let mut a = n;
+        let mut encoded = Vec::new();
         while a > 0 && offsets[a] != old_offsets[a] {
             if gain(a - 1).is_empty() {
                 let hi = a;
                 while a > 0 && gain(a - 1).is_empty() && offsets[a] != old_offsets[a] {
                     a -= 1;
                 }
-                self.indices
+                self.bytes
                     .copy_within(old_offsets[a]..old_offsets[hi], offsets[a]);
             } else {
                 a -= 1;
-                merge_back(
-                    &mut self.indices,
-                    old_offsets[a]..old_offsets[a + 1],
-                    gain(a),
-                    offsets[a]..offsets[a + 1],
-                );
+                let old = Row {
+                    bytes: &self.bytes[old_offsets[a]..old_offsets[a + 1]],
+                };
+                union_into(old, gain(a), &mut union);
+                encoded.clear();
+                row::encode(&union, &mut encoded);
+                debug_assert!(offsets[a] >= old_offsets[a] && offsets[a + 1] >= old_offsets[a + 1]);
+                self.bytes[offsets[a]..offsets[a + 1]].copy_from_slice(&encoded);
             }
         }
         self.offsets = offsets;
+        self.entries = entries;
         Ok(RowUpdate {
             rows_searched: searched.len(),
-            entries_added: total - before,
+            entries_added: entries - before,
         })
     }
 }
@@ -237,55 +252,21 @@ fn in_reach<const D: usize>(
     r2 < c * c
 }
 
-/// |x ∪ y| of two sorted slices without repeats.
-fn union_len(x: &[u32], y: &[u32]) -> usize {
-    let (mut i, mut j, mut k) = (0, 0, 0);
-    while i < x.len() && j < y.len() {
-        match x[i].cmp(&y[j]) {
-            core::cmp::Ordering::Less => i += 1,
-            core::cmp::Ordering::Greater => j += 1,
-            core::cmp::Ordering::Equal => {
-                i += 1;
-                j += 1;
-            }
+/// Writes into `out` the sorted union, without repeats, of `old` and the sorted `add`.
+fn union_into(old: Row<'_>, add: &[u32], out: &mut Vec<u32>) {
+    out.clear();
+    let mut j = 0;
+    for x in old {
+        while j < add.len() && add[j] < x {
+            out.push(add[j]);
+            j += 1;
         }
-        k += 1;
-    }
-    k + (x.len() - i) + (y.len() - j)
-}
-
-/// Writes the sorted union of `v[old]` and `add` into `v[new]`, from the back, where
-/// `new.start >= old.start`, `new.end >= old.end` and `new` has the union's length.
-fn merge_back(
-    v: &mut [u32],
-    old: core::ops::Range<usize>,
-    add: &[u32],
-    new: core::ops::Range<usize>,
-) {
-    debug_assert!(new.start >= old.start && new.end >= old.end);
-    let (mut i, mut j, mut w) = (old.end, add.len(), new.end);
-    while i > old.start || j > 0 {
-        let take_old = if i == old.start {
-            false
-        } else if j == 0 {
-            true
-        } else {
-            v[i - 1] >= add[j - 1]
-        };
-        w -= 1;
-        if take_old {
-            let x = v[i - 1];
-            if j > 0 && add[j - 1] == x {
-                j -= 1;
-            }
-            i -= 1;
-            v[w] = x;
-        } else {
-            j -= 1;
-            v[w] = add[j];
+        if j < add.len() && add[j] == x {
+            j += 1;
         }
+        out.push(x);
     }
-    debug_assert_eq!(w, new.start);
+    out.extend_from_slice(&add[j..]);
 }
 
 #[cfg(test)]
@@ -353,14 +334,14 @@ mod tests {
         let update = list.update_rows(&points, &reach, &redo, domain).unwrap();
         assert_eq!(update.rows_searched, redo.iter().filter(|&&r| r).count());
         for a in 0..n {
-            let row = list.neighbors(a);
+            let row = list.neighbors(a).to_vec();
             assert!(
                 row.windows(2).all(|w| w[0] < w[1]),
                 "row {a} sorted, no repeats"
             );
             assert!(!row.contains(&(a as u32)), "row {a} without itself");
             for b in old.neighbors(a) {
-                assert!(row.contains(b), "row {a} keeps {b}");
+                assert!(row.contains(&b), "row {a} keeps {b}");
             }
             let exact = brute(&points, &reach, &domain, a);
             for &b in &exact {
@@ -369,10 +350,10 @@ mod tests {
                 }
             }
             // Nothing beyond the old row and the searched rows' pairs.
-            for &b in row {
+            for &b in &row {
                 let fresh = (redo[a] || redo[b as usize]) && exact.contains(&b);
                 assert!(
-                    fresh || old.neighbors(a).contains(&b),
+                    fresh || old.neighbors(a).contains(b),
                     "row {a}: {b} from nowhere"
                 );
             }
@@ -408,7 +389,7 @@ mod tests {
         list.update_rows(&points, &wider, &redo, domain).unwrap();
         for a in 0..n {
             let exact = brute(&points, &wider, &domain, a);
-            let row = list.neighbors(a);
+            let row = list.neighbors(a).to_vec();
             for &b in &exact {
                 if redo[a] || redo[b as usize] {
                     assert!(row.contains(&b), "row {a} holds {b}");
@@ -416,14 +397,10 @@ mod tests {
             }
             if redo[a] {
                 let mut want: Vec<u32> = exact.clone();
-                want.extend_from_slice(old.neighbors(a));
+                want.extend(old.neighbors(a));
                 want.sort_unstable();
                 want.dedup();
-                assert_eq!(
-                    row,
-                    &want[..],
-                    "row {a}: its exact pairs and its old entries"
-                );
+                assert_eq!(row, want, "row {a}: its exact pairs and its old entries");
             }
         }
     }

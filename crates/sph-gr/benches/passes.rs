@@ -105,7 +105,7 @@ fn bench_config<M: Metric, K: Kernel>(
             sys.neighbors
                 .neighbors(a)
                 .iter()
-                .filter(|&&b| {
+                .filter(|&b| {
                     let d: f64 = (0..3)
                         .map(|i| {
                             let mut x = st.x[i][a] - st.x[i][b as usize];

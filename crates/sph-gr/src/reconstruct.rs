@@ -180,7 +180,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         mut f: impl FnMut(usize, [f64; D], f64),
     ) {
         let reach = K::SUPPORT * self.derived.h[a];
-        for &b in self.neighbors.neighbors(a) {
+        for b in self.neighbors.neighbors(a) {
             let b = b as usize;
             let sep = self.domain.separation(&self.points[a], &self.points[b]);
             let r2: f64 = sep.iter().map(|x| x * x).sum();

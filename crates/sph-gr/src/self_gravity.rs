@@ -164,7 +164,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                 let z: f64 = lists
                     .neighbors(a)
                     .iter()
-                    .map(|&b| {
+                    .map(|b| {
                         let b = b as usize;
                         let r = dist(&x[a], &x[b]);
                         -self.nu[b] * g.softening.d_inv_r_dh(r, ha)
@@ -178,7 +178,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             .into_par_iter()
             .map(|a| {
                 let mut acc = [0.0; 3];
-                for &b in lists.neighbors(a) {
+                for b in lists.neighbors(a) {
                     let b = b as usize;
                     let r = dist(&x[a], &x[b]);
                     if !(r > 0.0) {

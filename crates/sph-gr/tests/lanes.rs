@@ -103,7 +103,7 @@ fn check<M: Metric, K: Kernel, Dm: DissipationModel, const D: usize>(
     for a in 0..n {
         let list = sys.neighbors.neighbors(a);
         let (mut abs_s, mut abs_e, mut abs_n) = ([0.0f64; 3], 0.0f64, 0.0f64);
-        for &b in list {
+        for b in list {
             let b = b as usize;
             let t = sys.pair(&st, a, b);
             for k in 0..3 {

@@ -108,7 +108,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
                     continue;
                 }
                 let xa = &self.points[a];
-                for &b in self.neighbors.neighbors(a) {
+                for b in self.neighbors.neighbors(a) {
                     let b = b as usize;
                     if touched[b] {
                         continue;
@@ -241,7 +241,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let (Some(xa), true) = (self.points.get(a), a < self.neighbors.len()) else {
             return;
         };
-        for &b in self.neighbors.neighbors(a) {
+        for b in self.neighbors.neighbors(a) {
             let b = b as usize;
             if b == a {
                 continue;

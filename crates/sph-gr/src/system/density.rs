@@ -348,9 +348,10 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
     /// positions.
     fn after_rebuild(&mut self, capped: bool) {
         // Size every worker's scratch for the longest list now, so that evaluations between
-        // rebuilds allocate nothing (whichever worker a particle lands on).
+        // rebuilds allocate nothing (whichever worker a particle lands on). A row's bytes
+        // bound its entries (one byte or more per entry) and cost no decoding.
         let longest = (0..self.len())
-            .map(|a| self.neighbors.neighbors(a).len())
+            .map(|a| self.neighbors.neighbors(a).encoded_bytes())
             .max()
             .unwrap_or(0)
             + 1;
@@ -412,7 +413,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         sc.start(2.0 * r_keep);
         // The self term goes where a falls in the sorted list.
         let mut self_pending = true;
-        for &b in self.neighbors.neighbors(a) {
+        for b in self.neighbors.neighbors(a) {
             let b = b as usize;
             if self_pending && b > a {
                 sc.push(a, 0.0, nu_a);

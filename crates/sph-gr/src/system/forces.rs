@@ -255,7 +255,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         }
         self.one_sided(out, |this, a| {
             let (mut ds, mut de, mut dn) = ([0.0; 3], 0.0, 0.0);
-            for &b in this.neighbors.neighbors(a) {
+            for b in this.neighbors.neighbors(a) {
                 let b = b as usize;
                 let t = this.pair_with::<R>(state, a, b);
                 let nu_b = this.nu[b];
@@ -277,7 +277,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         self.assert_force_matrices();
         self.one_sided(out, |this, a| {
             let (mut ds, mut de, mut dn) = ([0.0; 3], 0.0, 0.0);
-            for &b in this.neighbors.neighbors(a) {
+            for b in this.neighbors.neighbors(a) {
                 let b = b as usize;
                 let (s, y, dn_a, _) = this.pair_matrix_with::<R>(state, a, b);
                 let nu_b = this.nu[b];
@@ -362,7 +362,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
             self.assert_slopes();
         }
         for a in 0..n {
-            for &b in self.neighbors.neighbors(a) {
+            for b in self.neighbors.neighbors(a) {
                 let b = b as usize;
                 if b <= a {
                     continue;

@@ -218,7 +218,7 @@ impl<M: Metric, K: Kernel, E: Eos, Dm: DissipationModel, const D: usize> Sph<M, 
         let mut idx = [a; LANES];
         let mut sep = [[0.0; LANES]; 3];
         let mut count = 0;
-        for &b in self.neighbors.neighbors(a) {
+        for b in self.neighbors.neighbors(a) {
             let b = b as usize;
             let rec = &xh[b];
             let mut rv = [0.0; 3];
