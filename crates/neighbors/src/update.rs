@@ -110,24 +110,24 @@ impl NeighborList {
             }
         };
         // New offsets: a row without gains keeps its bytes, the others take the encoded sizes
-        // of the unions.
+        // of the unions. Only the rows with gains are read (entries are counted from what they
+        // add). Their unions are merged again below rather than kept: the rows with gains can
+        // be a large part of the list, and holding their encodings would raise the peak.
         let old_offsets = std::mem::take(&mut self.offsets);
         let mut offsets = Vec::with_capacity(n + 1);
         offsets.push(0usize);
         let mut union = Vec::new();
-        let before = self.entries;
-        let mut entries = 0;
+        let mut added = 0;
         for a in 0..n {
             let old = Row {
                 bytes: &self.bytes[old_offsets[a]..old_offsets[a + 1]],
             };
             let g = gain(a);
             let l = if g.is_empty() {
-                entries += old.len();
                 old.encoded_bytes()
             } else {
                 union_into(old, g, &mut union);
-                entries += union.len();
+                added += union.len() - old.len();
                 row::encoded_len(&union)
             };
             offsets.push(offsets[a] + l);
@@ -169,10 +169,10 @@ impl NeighborList {
             }
         }
         self.offsets = offsets;
-        self.entries = entries;
+        self.entries += added;
         Ok(RowUpdate {
             rows_searched: searched.len(),
-            entries_added: entries - before,
+            entries_added: added,
         })
     }
 }
